@@ -1,0 +1,1 @@
+//! Leg forward and inverse kinematics and body IK.

@@ -1,0 +1,444 @@
+//! The robot description: the typed TOML config, its validation and overrides, and the derived
+//! model (hip positions, link masses and inertias, the Table 2 mass budget).
+
+use nalgebra::{Matrix3, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::names::Leg;
+
+/// The shipped Iron Dog Mini config (`python/irondog/configs/iron_dog_mini.toml`).
+pub const DEFAULT_CONFIG_TOML: &str =
+    include_str!("../../../python/irondog/configs/iron_dog_mini.toml");
+
+/// The trunk: everything that does not move with a leg.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrunkConfig {
+    /// Box length along x (m). Default 0.30 (Table 2 base).
+    pub length: f64,
+    /// Box width along y (m). Default 0.12 (Table 2 head module).
+    pub width: f64,
+    /// Box height along z (m). Default 0.07 (Table 2 head module).
+    pub height: f64,
+    /// Mass (kg). Default 1.121 (Table 2 parts fixed to the trunk, coxa actuators included).
+    pub mass: f64,
+}
+
+/// Where the legs attach and the coxa offset.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LegsConfig {
+    /// Hip (coxa axis) x from the trunk centre (m), front +, back −. Default 0.12.
+    pub hip_x: f64,
+    /// Hip (coxa axis) y from the trunk centre (m), left +, right −. Default 0.06.
+    pub hip_y: f64,
+    /// Coxa offset L1 (m), roll axis to leg plane. Default 0.05.
+    pub coxa_offset: f64,
+    /// Foot sphere radius (m). Default 0.01.
+    pub foot_radius: f64,
+}
+
+/// The coxa link (the roll stage, carrying the femur and tibia servos).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CoxaConfig {
+    /// Mass (kg), per leg. Default 0.233 (two actuators and their mounts, Table 2).
+    pub mass: f64,
+    /// Box size x, y, z (m). Default [0.056, 0.05, 0.04].
+    pub size: [f64; 3],
+}
+
+/// A bar link of the leg plane (femur or tibia).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BarConfig {
+    /// Pivot-to-pivot length (m). Default femur 0.12, tibia 0.17 (Table 2).
+    pub length: f64,
+    /// Width in the leg plane (m). Default 0.025 (Table 2).
+    pub width: f64,
+    /// Thickness across the leg plane (m). Default 0.01.
+    pub thickness: f64,
+    /// Mass (kg), per leg. Default femur 0.0818 (with the six-bar rods), tibia 0.048 (Table 2).
+    pub mass: f64,
+}
+
+/// The servo (35 kg·cm class hobby servo).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoConfig {
+    /// Stall torque (N·m). Default 3.4323 (35 kg·cm).
+    pub stall_torque: f64,
+    /// No-load speed (rad/s). Default 8.0554 (0.13 s/60° at 7.4 V).
+    pub no_load_speed: f64,
+    /// Mass (kg). Default 0.080 (Table 2 actuator).
+    pub mass: f64,
+}
+
+/// Joint ranges, in the joint convention of `JOINT_NAMES` (Table 5 zero and sign).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsConfig {
+    /// Coxa range [min, max] (rad), all legs. Default ±0.6109 (±35°).
+    pub coxa: [f64; 2],
+    /// Femur range [min, max] (rad) of the left legs; right legs use [−max, −min].
+    /// Default [−1.0472, 1.7453] (−60° to 100°).
+    pub femur: [f64; 2],
+    /// Tibia (knee) range [min, max] (rad), all legs. Default [0.3491, 2.4435] (20° to 140°).
+    pub tibia: [f64; 2],
+}
+
+/// The whole robot and task configuration, as in `iron_dog_mini.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotConfig {
+    /// The trunk.
+    pub trunk: TrunkConfig,
+    /// Hip placement and coxa offset.
+    pub legs: LegsConfig,
+    /// The coxa link.
+    pub coxa: CoxaConfig,
+    /// The femur link.
+    pub femur: BarConfig,
+    /// The tibia link.
+    pub tibia: BarConfig,
+    /// The servo.
+    pub servo: ServoConfig,
+    /// Joint ranges.
+    pub limits: LimitsConfig,
+    /// The Watt six-bar geometry.
+    pub sixbar: crate::sixbar::SixBarConfig,
+    /// The gait presets and command limits.
+    pub gait: crate::gait::GaitConfig,
+}
+
+fn positive(field: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::InvalidValue {
+            field: field.to_string(),
+            message: format!("must be a finite number > 0, got {v}"),
+        })
+    }
+}
+
+fn range(field: &str, r: [f64; 2]) -> Result<()> {
+    if r.iter().all(|v| v.is_finite()) && r[0] < r[1] {
+        Ok(())
+    } else {
+        Err(Error::InvalidValue {
+            field: field.to_string(),
+            message: format!("must be [min, max] with min < max, got [{}, {}]", r[0], r[1]),
+        })
+    }
+}
+
+impl RobotConfig {
+    /// The shipped Iron Dog Mini config.
+    pub fn iron_dog_mini() -> RobotConfig {
+        // The shipped file is validated by the test suite; a failure here is a build defect.
+        Self::from_toml_str(DEFAULT_CONFIG_TOML).expect("the shipped config is valid")
+    }
+
+    /// Parse and validate a complete config.
+    pub fn from_toml_str(text: &str) -> Result<RobotConfig> {
+        let table: toml::Table = text
+            .parse()
+            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+        Self::from_table(table)
+    }
+
+    /// The shipped config, with a partial TOML document merged over it and then dotted-key
+    /// overrides (`("femur.mass", 0.09)`) applied in order. Unknown keys are errors that name the
+    /// closest valid keys.
+    pub fn with_overrides(
+        partial_toml: Option<&str>,
+        overrides: &[(String, toml::Value)],
+    ) -> Result<RobotConfig> {
+        let mut base: toml::Table = DEFAULT_CONFIG_TOML
+            .parse()
+            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+        let keys = dotted_keys(&base);
+        if let Some(text) = partial_toml {
+            let user: toml::Table = text
+                .parse()
+                .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+            merge(&mut base, user, "", &keys)?;
+        }
+        for (key, value) in overrides {
+            set_dotted(&mut base, key, value.clone(), &keys)?;
+        }
+        Self::from_table(base)
+    }
+
+    /// Every valid dotted key of the config, e.g. `femur.length`.
+    pub fn valid_keys() -> Vec<String> {
+        DEFAULT_CONFIG_TOML.parse::<toml::Table>().map(|t| dotted_keys(&t)).unwrap_or_default()
+    }
+
+    fn from_table(table: toml::Table) -> Result<RobotConfig> {
+        let cfg: RobotConfig = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Check every value: lengths and masses positive, ranges ordered.
+    pub fn validate(&self) -> Result<()> {
+        let t = &self.trunk;
+        positive("trunk.length", t.length)?;
+        positive("trunk.width", t.width)?;
+        positive("trunk.height", t.height)?;
+        positive("trunk.mass", t.mass)?;
+        let l = &self.legs;
+        positive("legs.hip_x", l.hip_x)?;
+        positive("legs.hip_y", l.hip_y)?;
+        positive("legs.coxa_offset", l.coxa_offset)?;
+        positive("legs.foot_radius", l.foot_radius)?;
+        positive("coxa.mass", self.coxa.mass)?;
+        for (i, s) in self.coxa.size.iter().enumerate() {
+            positive(&format!("coxa.size[{i}]"), *s)?;
+        }
+        for (name, bar) in [("femur", &self.femur), ("tibia", &self.tibia)] {
+            positive(&format!("{name}.length"), bar.length)?;
+            positive(&format!("{name}.width"), bar.width)?;
+            positive(&format!("{name}.thickness"), bar.thickness)?;
+            positive(&format!("{name}.mass"), bar.mass)?;
+        }
+        positive("servo.stall_torque", self.servo.stall_torque)?;
+        positive("servo.no_load_speed", self.servo.no_load_speed)?;
+        positive("servo.mass", self.servo.mass)?;
+        range("limits.coxa", self.limits.coxa)?;
+        range("limits.femur", self.limits.femur)?;
+        range("limits.tibia", self.limits.tibia)?;
+        self.sixbar.validate()?;
+        self.gait.validate()?;
+        Ok(())
+    }
+}
+
+/// All dotted leaf keys of a table (arrays are leaves).
+fn dotted_keys(table: &toml::Table) -> Vec<String> {
+    fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
+        for (k, v) in t {
+            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            match v {
+                toml::Value::Table(sub) => walk(sub, &key, out),
+                _ => out.push(key),
+            }
+        }
+    }
+    let mut out = Vec::new();
+    walk(table, "", &mut out);
+    out
+}
+
+fn unknown(key: &str, valid: &[String]) -> Error {
+    Error::UnknownKey { key: key.to_string(), suggestions: closest(key, valid, 3) }
+}
+
+/// The `n` valid keys closest to `key` by edit distance (ties keep file order).
+pub fn closest(key: &str, valid: &[String], n: usize) -> Vec<String> {
+    let mut scored: Vec<(usize, &String)> = valid.iter().map(|v| (levenshtein(key, v), v)).collect();
+    scored.sort_by_key(|(d, _)| *d);
+    scored.into_iter().take(n).map(|(_, v)| v.clone()).collect()
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str, valid: &[String]) -> Result<()> {
+    for (k, v) in user {
+        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u, &key, valid)?,
+            (Some(toml::Value::Table(_)), _) => {
+                return Err(Error::InvalidValue {
+                    field: key,
+                    message: "is a table of settings, not a value".to_string(),
+                });
+            }
+            (Some(slot), v) => *slot = v,
+            (None, _) => return Err(unknown(&key, valid)),
+        }
+    }
+    Ok(())
+}
+
+fn set_dotted(base: &mut toml::Table, key: &str, value: toml::Value, valid: &[String]) -> Result<()> {
+    let parts: Vec<&str> = key.split('.').collect();
+    let mut table = base;
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        match table.get_mut(*part) {
+            Some(toml::Value::Table(sub)) if !last => table = sub,
+            Some(slot) if last && !slot.is_table() => {
+                *slot = value;
+                return Ok(());
+            }
+            _ => return Err(unknown(key, valid)),
+        }
+    }
+    Err(unknown(key, valid))
+}
+
+/// One row of the paper's Table 2 mass budget and the link that carries it here.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MassRow {
+    /// The part, as Table 2 names it.
+    pub part: &'static str,
+    /// How many the robot has.
+    pub count: u32,
+    /// Mass of one part (kg).
+    pub unit_mass: f64,
+    /// The link that carries the parts: `trunk`, `coxa`, `femur` or `tibia`.
+    pub link: &'static str,
+    /// Why the parts go there.
+    pub note: &'static str,
+}
+
+/// Table 2 of the paper, grams converted to kg, with the link each part is lumped into.
+pub const TABLE2: [MassRow; 17] = [
+    MassRow { part: "Base", count: 2, unit_mass: 0.092, link: "trunk", note: "body plates" },
+    MassRow { part: "Femur", count: 4, unit_mass: 0.055, link: "femur", note: "the link" },
+    MassRow { part: "Tibia", count: 4, unit_mass: 0.048, link: "tibia", note: "the link" },
+    MassRow {
+        part: "Actuator (coxa servo)",
+        count: 4,
+        unit_mass: 0.080,
+        link: "trunk",
+        note: "roll servo, fixed to the body",
+    },
+    MassRow {
+        part: "Actuator (femur and tibia servos)",
+        count: 8,
+        unit_mass: 0.080,
+        link: "coxa",
+        note: "both at the hip, on the roll stage",
+    },
+    MassRow { part: "Rolling servo mount", count: 4, unit_mass: 0.010, link: "trunk", note: "holds the coxa servo" },
+    MassRow { part: "Side servo mount", count: 4, unit_mass: 0.008, link: "coxa", note: "holds the femur/tibia pair" },
+    MassRow { part: "Servo horn", count: 4, unit_mass: 0.006, link: "femur", note: "femur servo output" },
+    MassRow { part: "Free linker", count: 4, unit_mass: 0.012, link: "femur", note: "six-bar, rides on the femur" },
+    MassRow { part: "Other parts", count: 1, unit_mass: 0.150, link: "trunk", note: "electronics" },
+    MassRow { part: "Servo arm", count: 4, unit_mass: 0.005, link: "coxa", note: "six-bar crank, hip axis" },
+    MassRow { part: "Long rod end", count: 4, unit_mass: 0.007, link: "femur", note: "six-bar, rides on the femur" },
+    MassRow { part: "Short rod end", count: 4, unit_mass: 0.0018, link: "femur", note: "six-bar, at the knee" },
+    MassRow { part: "Front head module", count: 1, unit_mass: 0.055, link: "trunk", note: "" },
+    MassRow { part: "Back shell for torso lock", count: 1, unit_mass: 0.048, link: "trunk", note: "" },
+    MassRow {
+        part: "Side pitch mount (double servo module)",
+        count: 2,
+        unit_mass: 0.120,
+        link: "coxa",
+        note: "two parts shared by the four roll stages",
+    },
+    MassRow { part: "Screws and battery", count: 1, unit_mass: 0.324, link: "trunk", note: "74 x 1 g + 250 g" },
+];
+
+/// The derived robot model: the config plus what follows from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotModel {
+    /// The config it was built from.
+    pub config: RobotConfig,
+}
+
+impl Default for RobotModel {
+    fn default() -> Self {
+        RobotModel::new(RobotConfig::iron_dog_mini())
+    }
+}
+
+/// Solid-box inertia about its centre (kg·m²) for size `s` (m) and mass `m` (kg).
+pub fn box_inertia(m: f64, s: [f64; 3]) -> Matrix3<f64> {
+    let [x, y, z] = s;
+    Matrix3::from_diagonal(&Vector3::new(
+        m * (y * y + z * z) / 12.0,
+        m * (x * x + z * z) / 12.0,
+        m * (x * x + y * y) / 12.0,
+    ))
+}
+
+impl RobotModel {
+    /// Build the model of a (validated) config.
+    pub fn new(config: RobotConfig) -> RobotModel {
+        RobotModel { config }
+    }
+
+    /// The hip (coxa axis) point of a leg in the trunk frame (m).
+    pub fn hip(&self, leg: Leg) -> Vector3<f64> {
+        let l = &self.config.legs;
+        Vector3::new(leg.front() * l.hip_x, leg.side() * l.hip_y, 0.0)
+    }
+
+    /// The total mass (kg): trunk plus four coxae, femurs and tibias.
+    pub fn total_mass(&self) -> f64 {
+        let c = &self.config;
+        c.trunk.mass + 4.0 * (c.coxa.mass + c.femur.mass + c.tibia.mass)
+    }
+
+    /// Link masses (kg) in the order trunk, coxa, femur, tibia.
+    pub fn link_masses(&self) -> [f64; 4] {
+        let c = &self.config;
+        [c.trunk.mass, c.coxa.mass, c.femur.mass, c.tibia.mass]
+    }
+
+    /// Trunk inertia about its centre (kg·m²), a solid box.
+    pub fn trunk_inertia(&self) -> Matrix3<f64> {
+        let t = &self.config.trunk;
+        box_inertia(t.mass, [t.length, t.width, t.height])
+    }
+
+    /// Coxa inertia about its centre of mass (kg·m²), a solid box.
+    pub fn coxa_inertia(&self) -> Matrix3<f64> {
+        box_inertia(self.config.coxa.mass, self.config.coxa.size)
+    }
+
+    /// Femur inertia about its centre of mass (kg·m²): a bar along the link (its local −z).
+    pub fn femur_inertia(&self) -> Matrix3<f64> {
+        let b = &self.config.femur;
+        box_inertia(b.mass, [b.width, b.thickness, b.length])
+    }
+
+    /// Tibia inertia about its centre of mass (kg·m²): a bar along the link (its local −z).
+    pub fn tibia_inertia(&self) -> Matrix3<f64> {
+        let b = &self.config.tibia;
+        box_inertia(b.mass, [b.width, b.thickness, b.length])
+    }
+
+    /// Coxa centre of mass in the coxa frame (origin at the hip, leg-local y outward) (m):
+    /// halfway along the coxa offset.
+    pub fn coxa_com_local(&self) -> Vector3<f64> {
+        Vector3::new(0.0, 0.5 * self.config.legs.coxa_offset, 0.0)
+    }
+
+    /// Joint range [min, max] (rad) of joint `j` (0 coxa, 1 femur, 2 tibia) of `leg`, in the
+    /// `JOINT_NAMES` convention (right femurs mirrored).
+    pub fn joint_limits(&self, leg: Leg, j: usize) -> [f64; 2] {
+        let l = &self.config.limits;
+        match j {
+            0 => l.coxa,
+            1 if leg.side() > 0.0 => l.femur,
+            1 => [-l.femur[1], -l.femur[0]],
+            _ => l.tibia,
+        }
+    }
+
+    /// The standing pose of Table 5 for one leg: coxa 0, femur ±45° (left +), tibia 90°.
+    pub fn standing_q(&self, leg: Leg) -> [f64; 3] {
+        [0.0, leg.side() * std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2]
+    }
+}

@@ -1,0 +1,1 @@
+//! URDF export of the robot model.
