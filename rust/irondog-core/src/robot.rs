@@ -279,20 +279,23 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str, valid: &[Strin
 }
 
 fn set_dotted(base: &mut toml::Table, key: &str, value: toml::Value, valid: &[String]) -> Result<()> {
-    let parts: Vec<&str> = key.split('.').collect();
+    let Some((path, leaf)) = key.rsplit_once('.') else {
+        return Err(unknown(key, valid));
+    };
     let mut table = base;
-    for (i, part) in parts.iter().enumerate() {
-        let last = i + 1 == parts.len();
-        match table.get_mut(*part) {
-            Some(toml::Value::Table(sub)) if !last => table = sub,
-            Some(slot) if last && !slot.is_table() => {
-                *slot = value;
-                return Ok(());
-            }
+    for part in path.split('.') {
+        match table.get_mut(part) {
+            Some(toml::Value::Table(sub)) => table = sub,
             _ => return Err(unknown(key, valid)),
         }
     }
-    Err(unknown(key, valid))
+    match table.get_mut(leaf) {
+        Some(slot) if !slot.is_table() => {
+            *slot = value;
+            Ok(())
+        }
+        _ => Err(unknown(key, valid)),
+    }
 }
 
 /// One row of the paper's Table 2 mass budget and the link that carries it here.
