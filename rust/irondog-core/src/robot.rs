@@ -314,7 +314,7 @@ pub struct MassRow {
 }
 
 /// Table 2 of the paper, grams converted to kg, with the link each part is lumped into.
-pub const TABLE2: [MassRow; 17] = [
+pub const TABLE2: [MassRow; 18] = [
     MassRow { part: "Base", count: 2, unit_mass: 0.092, link: "trunk", note: "body plates" },
     MassRow { part: "Femur", count: 4, unit_mass: 0.055, link: "femur", note: "the link" },
     MassRow { part: "Tibia", count: 4, unit_mass: 0.048, link: "tibia", note: "the link" },
@@ -349,7 +349,8 @@ pub const TABLE2: [MassRow; 17] = [
         link: "coxa",
         note: "two parts shared by the four roll stages",
     },
-    MassRow { part: "Screws and battery", count: 1, unit_mass: 0.324, link: "trunk", note: "74 x 1 g + 250 g" },
+    MassRow { part: "Screws", count: 74, unit_mass: 0.001, link: "trunk", note: "lumped into the body" },
+    MassRow { part: "Battery", count: 1, unit_mass: 0.250, link: "trunk", note: "" },
 ];
 
 /// The derived robot model: the config plus what follows from it.

@@ -1,0 +1,117 @@
+//! The robot config: the shipped values, the Table 2 mass budget, validation and overrides.
+
+use irondog_core::robot::{DEFAULT_CONFIG_TOML, TABLE2};
+use irondog_core::{Error, RobotConfig, RobotModel};
+
+#[test]
+fn total_mass_is_table2_to_a_tenth_of_a_gram() {
+    let m = RobotModel::default();
+    assert!((m.total_mass() - 2.5722).abs() < 1e-4, "{}", m.total_mass());
+    let table: f64 = TABLE2.iter().map(|r| f64::from(r.count) * r.unit_mass).sum();
+    assert!((table - 2.5722).abs() < 1e-9, "{table}");
+}
+
+#[test]
+fn link_masses_are_the_table2_rows_they_carry() {
+    let m = RobotModel::default();
+    let [trunk, coxa, femur, tibia] = m.link_masses();
+    let sum = |link: &str| -> f64 {
+        TABLE2.iter().filter(|r| r.link == link).map(|r| f64::from(r.count) * r.unit_mass).sum()
+    };
+    assert!((sum("trunk") - trunk).abs() < 1e-9);
+    assert!((sum("coxa") - 4.0 * coxa).abs() < 1e-9);
+    assert!((sum("femur") - 4.0 * femur).abs() < 1e-9);
+    assert!((sum("tibia") - 4.0 * tibia).abs() < 1e-9);
+    // All three servos of a leg are at the hip: the coxa servo on the trunk, the other two on
+    // the coxa; none on the femur or tibia.
+    let servo_links: Vec<&str> =
+        TABLE2.iter().filter(|r| r.part.starts_with("Actuator")).map(|r| r.link).collect();
+    assert_eq!(servo_links, ["trunk", "coxa"]);
+}
+
+#[test]
+fn shipped_values_are_the_papers() {
+    let c = RobotConfig::iron_dog_mini();
+    assert_eq!(c.femur.length, 0.12);
+    assert_eq!(c.tibia.length, 0.17);
+    // 35 kg·cm in N·m.
+    assert!((c.servo.stall_torque - 35.0 * 9.80665 * 0.01).abs() < 1e-4);
+    // 0.13 s per 60°.
+    assert!((c.servo.no_load_speed - std::f64::consts::FRAC_PI_3 / 0.13).abs() < 1e-3);
+    assert_eq!(c.servo.mass, 0.080);
+}
+
+#[test]
+fn inertias_are_positive_definite_and_obey_the_triangle_inequality() {
+    let m = RobotModel::default();
+    for inertia in [m.trunk_inertia(), m.coxa_inertia(), m.femur_inertia(), m.tibia_inertia()] {
+        let d = inertia.diagonal();
+        assert!(d.iter().all(|v| *v > 0.0));
+        assert!(d[0] + d[1] >= d[2] && d[1] + d[2] >= d[0] && d[0] + d[2] >= d[1]);
+    }
+}
+
+fn field_of(e: Error) -> String {
+    match e {
+        Error::InvalidValue { field, .. } => field,
+        other => panic!("expected InvalidValue, got {other:?}"),
+    }
+}
+
+#[test]
+fn a_negative_mass_or_length_names_the_field() {
+    let o = |k: &str, v: f64| vec![(k.to_string(), toml::Value::Float(v))];
+    let e = RobotConfig::with_overrides(None, &o("femur.mass", -0.1)).unwrap_err();
+    assert_eq!(field_of(e.clone()), "femur.mass");
+    assert!(e.to_string().contains("-0.1"), "{e}");
+    let e = RobotConfig::with_overrides(None, &o("tibia.length", 0.0)).unwrap_err();
+    assert_eq!(field_of(e), "tibia.length");
+}
+
+#[test]
+fn an_inverted_limit_names_the_field() {
+    let v = toml::Value::Array(vec![toml::Value::Float(0.5), toml::Value::Float(-0.5)]);
+    let e = RobotConfig::with_overrides(None, &[("limits.coxa".to_string(), v)]).unwrap_err();
+    assert_eq!(field_of(e.clone()), "limits.coxa");
+    assert!(e.to_string().contains("min < max"), "{e}");
+}
+
+#[test]
+fn an_unknown_key_names_the_closest_valid_keys() {
+    let e = RobotConfig::with_overrides(None, &[("femur.lenght".to_string(), toml::Value::Float(0.1))])
+        .unwrap_err();
+    match &e {
+        Error::UnknownKey { key, suggestions } => {
+            assert_eq!(key, "femur.lenght");
+            assert_eq!(suggestions[0], "femur.length");
+        }
+        other => panic!("expected UnknownKey, got {other:?}"),
+    }
+    // Unknown keys in a partial TOML document too.
+    let e = RobotConfig::with_overrides(Some("[trunk]\nmas = 1.0\n"), &[]).unwrap_err();
+    assert!(matches!(e, Error::UnknownKey { ref suggestions, .. } if suggestions[0] == "trunk.mass"), "{e}");
+    // And in a complete document, through serde's deny_unknown_fields.
+    let text = format!("{DEFAULT_CONFIG_TOML}\n[extra]\nx = 1\n");
+    let e = RobotConfig::from_toml_str(&text).unwrap_err();
+    assert!(e.to_string().contains("extra"), "{e}");
+}
+
+#[test]
+fn overrides_apply_and_a_partial_file_merges() {
+    let c = RobotConfig::with_overrides(
+        Some("[trunk]\nmass = 1.5\n"),
+        &[("femur.mass".to_string(), toml::Value::Float(0.09))],
+    )
+    .expect("valid overrides");
+    assert_eq!(c.trunk.mass, 1.5);
+    assert_eq!(c.femur.mass, 0.09);
+    assert_eq!(c.tibia.mass, RobotConfig::iron_dog_mini().tibia.mass);
+}
+
+#[test]
+fn a_wrong_type_is_a_parse_error_naming_the_key() {
+    let e = RobotConfig::with_overrides(None, &[("femur.mass".to_string(), toml::Value::String("x".into()))])
+        .unwrap_err();
+    assert!(matches!(e, Error::ConfigParse { .. }), "{e:?}");
+    assert!(e.to_string().contains("mass"), "{e}");
+}
