@@ -1,1 +1,24 @@
-//! Python bindings.
+//! `irondog._native`: the thin pyo3 layer over `irondog-core`. Arrays in, arrays out; all
+//! maths lives in the core crates.
+
+mod error;
+mod gait;
+mod kinematics;
+mod robot;
+mod sixbar;
+
+use pyo3::prelude::*;
+
+/// The native module.
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add("JOINT_NAMES", irondog_core::JOINT_NAMES.to_vec())?;
+    m.add("LEG_NAMES", irondog_core::LEG_NAMES.to_vec())?;
+    m.add("DEFAULT_CONFIG_TOML", irondog_core::robot::DEFAULT_CONFIG_TOML)?;
+    robot::register(m)?;
+    kinematics::register(m)?;
+    gait::register(m)?;
+    sixbar::register(m)?;
+    Ok(())
+}

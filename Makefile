@@ -1,0 +1,50 @@
+# irondog: the two entry points are `make demo` (the main job) and `make test`.
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+export VIRTUAL_ENV := $(abspath $(VENV))
+export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
+
+.PHONY: all venv build demo test lint rust-test py-test plots clean
+
+all: test
+
+# A venv with the build, test and lint tools (requirements-dev.txt); re-made when that changes.
+$(VENV)/.installed: requirements-dev.txt
+	test -x $(PY) || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -r requirements-dev.txt
+	touch $@
+
+venv: $(VENV)/.installed
+
+# Build the Rust extension into the venv (release: the maths is fast either way, the sim is not).
+build: venv
+	maturin develop --release -q
+
+# The main job (until training lands): the mass table, the six-bar diagram and the gait plots.
+demo: build
+	$(PY) scripts/demo.py --out out
+
+# Re-draw the figures committed in docs/ (the six-bar diagram and the gait plots).
+plots: build
+	$(PY) scripts/demo.py --out docs
+
+lint: build
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets -- -D warnings
+	ruff check python scripts tests
+	ruff format --check python scripts tests
+	mypy
+	$(PY) -m mypy.stubtest irondog._native --allowlist stubtest-allowlist.txt
+
+rust-test:
+	cargo test --workspace
+
+py-test: build
+	$(PY) -m pytest
+
+test: lint rust-test py-test
+
+clean:
+	rm -rf $(VENV) target out

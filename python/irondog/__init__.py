@@ -1,0 +1,48 @@
+"""irondog: Iron Dog Mini, a low-cost 12-DoF quadruped, as a fast and faithful simulation.
+
+``irondog.kinematics``, ``irondog.sixbar`` and ``irondog.gait`` hold the robot's maths;
+``irondog.urdf()`` exports the robot. Names and the joint order come from the Rust core.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from irondog import _native
+from irondog.errors import ArgumentError, ConfigError, IronDogError, UnreachableError
+from irondog.robot import ConfigArg, make_robot
+
+__version__: str = _native.__version__
+
+JOINT_NAMES: tuple[str, ...] = tuple(_native.JOINT_NAMES)
+"""The 12 joints in order: ``FR_coxa, FR_femur, FR_tibia, FL_coxa, …, BL_tibia``."""
+
+LEG_NAMES: tuple[str, ...] = tuple(_native.LEG_NAMES)
+"""The legs in order: ``FR, FL, BR, BL``."""
+
+
+def urdf(path: str | os.PathLike[str] | None = None, config: ConfigArg = None) -> str:
+    """The robot's URDF; also written to ``path`` if given.
+
+    Links are ``trunk`` and ``<LEG>_coxa``, ``<LEG>_femur``, ``<LEG>_tibia``, each leg ending in
+    a fixed ``<LEG>_foot`` at the foot point; revolute joints are named as in ``JOINT_NAMES``,
+    with the zero and sign of :mod:`irondog.kinematics`.
+    """
+    text: str = make_robot(config).urdf()
+    if path is not None:
+        Path(path).write_text(text, encoding="utf-8")
+    return text
+
+
+__all__ = [
+    "JOINT_NAMES",
+    "LEG_NAMES",
+    "ArgumentError",
+    "ConfigError",
+    "IronDogError",
+    "UnreachableError",
+    "__version__",
+    "make_robot",
+    "urdf",
+]
