@@ -14,6 +14,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
 
 import irondog
 from irondog import gait, sixbar
@@ -52,13 +53,19 @@ def sixbar_summary() -> tuple[str, np.ndarray, np.ndarray]:
     return text, knee, ratio
 
 
-def draw_linkage(ax: plt.Axes, femur: float, knee: float, alpha: float, label: bool) -> None:
+def draw_linkage(ax: Axes, femur: float, knee: float, alpha: float, label: bool) -> None:
     servo = float(sixbar.servo_from_knee(femur, knee))
     p = sixbar.linkage_points(femur, servo)
 
     def seg(a: str, b: str, color: str, lw: float) -> None:
-        ax.plot([p[a][0], p[b][0]], [p[a][1], p[b][1]], color=color, lw=lw, alpha=alpha,
-                solid_capstyle="round")
+        ax.plot(
+            [p[a][0], p[b][0]],
+            [p[a][1], p[b][1]],
+            color=color,
+            lw=lw,
+            alpha=alpha,
+            solid_capstyle="round",
+        )
 
     femur_tri = np.array([p["F"], p["P"], p["K"]])
     linker_tri = np.array([p["P"], p["B"], p["C"]])
@@ -75,7 +82,13 @@ def draw_linkage(ax: plt.Axes, femur: float, knee: float, alpha: float, label: b
     for name, xy in p.items():
         ax.plot(*xy, "o", ms=4, color="k", alpha=alpha)
         if label:
-            ax.annotate(name, xy, textcoords="offset points", xytext=(4, 4), fontsize=8)
+            ax.annotate(
+                name,
+                (float(xy[0]), float(xy[1])),
+                textcoords="offset points",
+                xytext=(4, 4),
+                fontsize=8,
+            )
 
 
 def sixbar_figure(path: Path) -> str:
@@ -88,8 +101,11 @@ def sixbar_figure(path: Path) -> str:
     draw_linkage(ax, np.pi / 4, np.pi / 2, 1.0, True)
     ax.plot(0, 0, "s", color="k", ms=9)
     ax.set_aspect("equal")
-    ax.set_title("Watt six-bar, left leg, standing (femur 45°, knee 90°)\n"
-                 "faded: knee range ends; F: hip axis (femur and tibia servos)", fontsize=9)
+    ax.set_title(
+        "Watt six-bar, left leg, standing (femur 45°, knee 90°)\n"
+        "faded: knee range ends; F: hip axis (femur and tibia servos)",
+        fontsize=9,
+    )
     ax.set_xlabel("x forward (m)")
     ax.set_ylabel("z up (m)")
     ax.grid(alpha=0.3)
@@ -104,8 +120,12 @@ def sixbar_figure(path: Path) -> str:
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     ax = axes[2]
-    ang = np.rad2deg(sixbar.transmission_angles(
-        np.full_like(knee, np.pi / 4), sixbar.servo_from_knee(np.full_like(knee, np.pi / 4), knee)))
+    ang = np.rad2deg(
+        sixbar.transmission_angles(
+            np.full_like(knee, np.pi / 4),
+            sixbar.servo_from_knee(np.full_like(knee, np.pi / 4), knee),
+        )
+    )
     ax.plot(np.rad2deg(knee), ratio, color="k", label="dknee/dservo")
     ax.set_xlabel("knee angle (deg)")
     ax.set_ylabel("transmission ratio")
@@ -158,10 +178,17 @@ def gait_figure(path: Path) -> str:
         swing = ph < 1.0 - inf["duty"]
         for leg in range(4):
             y = row * 5 + (3 - leg)
-            ax.fill_between(tt / inf["period"], y - 0.4, y + 0.4, where=swing[:, leg],
-                            color=f"C{row}", step="mid")
-            ax.text(-0.02, y, f"{pattern} {irondog.LEG_NAMES[leg]}", ha="right", va="center",
-                    fontsize=7)
+            ax.fill_between(
+                tt / inf["period"],
+                y - 0.4,
+                y + 0.4,
+                where=swing[:, leg],
+                color=f"C{row}",
+                step="mid",
+            )
+            ax.text(
+                -0.02, y, f"{pattern} {irondog.LEG_NAMES[leg]}", ha="right", va="center", fontsize=7
+            )
         lines.append(
             f"{pattern}: period {inf['period']:.2f} s, duty {inf['duty']:.2f}, offsets "
             f"{inf['offsets']}, |vx| <= {inf['max_vx']} m/s, |vy| <= {inf['max_vy']} m/s, "
@@ -187,8 +214,10 @@ def main() -> None:
     print(sixbar_figure(args.out / "sixbar.png"))
     print(gait_figure(args.out / "gait.png"))
     irondog.urdf(args.out / "iron_dog_mini.urdf")
-    print(f"\nwrote {args.out / 'sixbar.png'}, {args.out / 'gait.png'}, "
-          f"{args.out / 'iron_dog_mini.urdf'}")
+    print(
+        f"\nwrote {args.out / 'sixbar.png'}, {args.out / 'gait.png'}, "
+        f"{args.out / 'iron_dog_mini.urdf'}"
+    )
 
 
 if __name__ == "__main__":

@@ -36,8 +36,11 @@ def test_foot_targets_shape_and_reachability() -> None:
     for pattern in gait.PATTERNS:
         info = gait.pattern_info(pattern)
         t = np.linspace(0, info["period"], 200)
-        for cmd in ({"vx": info["max_vx"]}, {"vx": -info["max_vx"], "yaw_rate": info["max_yaw_rate"]},
-                    {"vy": info["max_vy"]}):
+        for cmd in (
+            {"vx": info["max_vx"]},
+            {"vx": -info["max_vx"], "yaw_rate": info["max_yaw_rate"]},
+            {"vy": info["max_vy"]},
+        ):
             feet = gait.foot_targets(t, pattern, **cmd)
             assert feet.shape == (200, 4, 3)
             for i, leg in enumerate(irondog.LEG_NAMES):

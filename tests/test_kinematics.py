@@ -11,7 +11,9 @@ from irondog.robot import default_robot
 
 
 def _random_q(rng: np.random.Generator, leg: str, n: int) -> np.ndarray:
-    limits = np.asarray(default_robot().joint_limits()).reshape(4, 3, 2)[irondog.LEG_NAMES.index(leg)]
+    limits = np.asarray(default_robot().joint_limits()).reshape(4, 3, 2)[
+        irondog.LEG_NAMES.index(leg)
+    ]
     q = rng.uniform(limits[:, 0], limits[:, 1], size=(n, 3))
     # keep the working IK branch: foot below the femur pivot in the leg plane
     f = q[:, 1] * (1.0 if leg in ("FL", "BL") else -1.0)
@@ -44,7 +46,9 @@ def test_standing_feet() -> None:
 
 def test_unreachable_names_the_row_target_and_reach() -> None:
     xyz = np.array([[0.12, -0.11, -0.2], [0.12, -0.11, -0.5]])
-    with pytest.raises(irondog.UnreachableError, match=r"xyz\[1\].*FR.*reach is 0\.0500\.\.0\.2900 m"):
+    with pytest.raises(
+        irondog.UnreachableError, match=r"xyz\[1\].*FR.*reach is 0\.0500\.\.0\.2900 m"
+    ):
         kin.leg_ik("FR", xyz)
     with pytest.raises(ValueError):  # UnreachableError is a ValueError too
         kin.leg_ik("FR", xyz)
@@ -81,8 +85,14 @@ def test_body_ik_keeps_feet_fixed_for_fig18_poses() -> None:
     assert q.shape == (13, 12)
     for pose, qi in zip(poses, q, strict=True):
         roll, pitch, yaw = pose[3:]
-        cr, sr, cp, sp, cy, sy = (np.cos(roll), np.sin(roll), np.cos(pitch), np.sin(pitch),
-                                  np.cos(yaw), np.sin(yaw))
+        cr, sr, cp, sp, cy, sy = (
+            np.cos(roll),
+            np.sin(roll),
+            np.cos(pitch),
+            np.sin(pitch),
+            np.cos(yaw),
+            np.sin(yaw),
+        )
         rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
         ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
         rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])

@@ -33,7 +33,9 @@ def test_unknown_key_names_the_closest() -> None:
 
 
 def test_invalid_values() -> None:
-    with pytest.raises(irondog.ConfigError, match=r"`trunk\.mass` must be a finite number > 0, got -1"):
+    with pytest.raises(
+        irondog.ConfigError, match=r"`trunk\.mass` must be a finite number > 0, got -1"
+    ):
         make_robot({"trunk.mass": -1.0})
     with pytest.raises(irondog.ConfigError, match=r"`limits\.femur`.*min < max"):
         make_robot({"limits.femur": [1.0, -1.0]})

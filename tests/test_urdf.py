@@ -13,7 +13,7 @@ from irondog import kinematics as kin
 from irondog.robot import default_robot
 
 
-def _load() -> tuple[object, object]:
+def _load() -> tuple[mujoco.MjModel, mujoco.MjData]:
     spec = mujoco.MjSpec.from_string(irondog.urdf())
     spec.compiler.fusestatic = False
     model = spec.compile()

@@ -1,10 +1,38 @@
 # Hand-written stub of the Rust extension `irondog._native`, checked by `mypy.stubtest`.
-from typing import Any
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
 _F64 = npt.NDArray[np.float64]
+
+__all__ = [
+    "DEFAULT_CONFIG_TOML",
+    "GAIT_PATTERNS",
+    "GAIT_PRESETS",
+    "JOINT_NAMES",
+    "LEG_NAMES",
+    "Robot",
+    "__version__",
+    "bezier",
+    "body_ik",
+    "foot_targets",
+    "gait_pattern_info",
+    "gait_phase",
+    "gait_shape",
+    "hip_positions",
+    "knee_femur_partial",
+    "knee_from_servo",
+    "knee_range",
+    "leg_fk",
+    "leg_ik",
+    "linkage_points",
+    "paper_points",
+    "servo_from_knee",
+    "standing_feet",
+    "transmission_angles",
+    "transmission_ratio",
+]
 
 __version__: str
 JOINT_NAMES: list[str]
@@ -13,6 +41,7 @@ DEFAULT_CONFIG_TOML: str
 GAIT_PATTERNS: list[str]
 GAIT_PRESETS: list[str]
 
+@final
 class Robot:
     def __new__(
         cls, toml_text: str | None = None, overrides: list[tuple[str, Any]] = ...

@@ -76,7 +76,9 @@ def phase(t: npt.ArrayLike, pattern: str = "trot", robot: Robot | None = None) -
     """Each leg's gait phase in [0, 1) at time ``t`` (s), shape (*t.shape, 4). A leg swings while
     its phase is below ``1 - duty``."""
     tt = np.asarray(t, dtype=np.float64)
-    out = _native.gait_phase(robot or default_robot(), np.ascontiguousarray(tt.reshape(-1)), pattern)
+    out = _native.gait_phase(
+        robot or default_robot(), np.ascontiguousarray(tt.reshape(-1)), pattern
+    )
     return out.reshape((*tt.shape, 4))
 
 

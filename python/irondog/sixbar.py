@@ -36,27 +36,37 @@ def _pairwise(
     return out.reshape(x.shape + out.shape[1:])
 
 
-def knee_from_servo(femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
+def knee_from_servo(
+    femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None
+) -> FloatArray:
     """Forward position analysis: the knee angle for femur and servo angles."""
     return _pairwise(_native.knee_from_servo, femur, servo, robot)
 
 
-def servo_from_knee(femur: npt.ArrayLike, knee: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
+def servo_from_knee(
+    femur: npt.ArrayLike, knee: npt.ArrayLike, robot: Robot | None = None
+) -> FloatArray:
     """Inverse position analysis: the servo angle that holds ``knee`` at a femur angle."""
     return _pairwise(_native.servo_from_knee, femur, knee, robot)
 
 
-def transmission_ratio(femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
+def transmission_ratio(
+    femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None
+) -> FloatArray:
     """∂knee/∂servo. By virtual work, knee torque = servo torque / ratio."""
     return _pairwise(_native.transmission_ratio, femur, servo, robot)
 
 
-def knee_femur_partial(femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
+def knee_femur_partial(
+    femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None
+) -> FloatArray:
     """∂knee/∂femur with the servo held: the femur's coupling into the knee."""
     return _pairwise(_native.knee_femur_partial, femur, servo, robot)
 
 
-def transmission_angles(femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
+def transmission_angles(
+    femur: npt.ArrayLike, servo: npt.ArrayLike, robot: Robot | None = None
+) -> FloatArray:
     """The two loops' transmission angles (rad), shape (..., 2)."""
     return _pairwise(_native.transmission_angles, femur, servo, robot)
 
