@@ -29,6 +29,7 @@ demo: build
 # Re-draw the figures committed in docs/ (the six-bar diagram and the gait plots).
 plots: build
 	$(PY) scripts/demo.py --out docs
+	rm -f docs/iron_dog_mini.urdf
 
 lint: build
 	cargo fmt --all --check

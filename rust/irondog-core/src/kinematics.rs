@@ -71,8 +71,8 @@ pub fn leg_fk(model: &RobotModel, leg: Leg, q: [f64; 3]) -> Vector3<f64> {
     let (l2, l3) = (g.femur.length, g.tibia.length);
     let xs = -l2 * f.sin() - l3 * (f - k).sin();
     let zs = -l2 * f.cos() - l3 * (f - k).cos();
-    let local =
-        Rotation3::from_axis_angle(&Vector3::x_axis(), c) * Vector3::new(xs, g.legs.coxa_offset, zs);
+    let local = Rotation3::from_axis_angle(&Vector3::x_axis(), c)
+        * Vector3::new(xs, g.legs.coxa_offset, zs);
     model.hip(leg) + mirror(leg, local)
 }
 
@@ -82,7 +82,11 @@ pub fn standing_feet(model: &RobotModel) -> [Vector3<f64>; 4] {
 }
 
 fn unreachable(leg: Leg, p: &Vector3<f64>, reason: String) -> Error {
-    Error::Unreachable { leg: leg.name().to_string(), target: [p.x, p.y, p.z], reason }
+    Error::Unreachable {
+        leg: leg.name().to_string(),
+        target: [p.x, p.y, p.z],
+        reason,
+    }
 }
 
 /// Leg inverse kinematics without joint limits: the working branch (foot below the femur pivot
@@ -166,7 +170,11 @@ pub fn leg_ik(model: &RobotModel, leg: Leg, p: Vector3<f64>) -> Result<[f64; 3]>
 
 /// Body IK: the 12 joint angles (leg order, coxa/femur/tibia) that hold the `feet` (given in the
 /// trunk's neutral frame, m) fixed while the trunk takes `pose` relative to that frame.
-pub fn body_ik(model: &RobotModel, pose: &BodyPose, feet: &[Vector3<f64>; 4]) -> Result<[[f64; 3]; 4]> {
+pub fn body_ik(
+    model: &RobotModel,
+    pose: &BodyPose,
+    feet: &[Vector3<f64>; 4],
+) -> Result<[[f64; 3]; 4]> {
     let r = pose.rotation();
     let t = Vector3::from(pose.translation);
     let mut q = [[0.0; 3]; 4];
@@ -192,7 +200,7 @@ pub fn leg_jacobian(model: &RobotModel, leg: Leg, q: [f64; 3]) -> nalgebra::Matr
     let rx = Rotation3::from_axis_angle(&Vector3::x_axis(), c);
     // d/dc R_x(c) v = x̂ × (R_x(c) v)
     let v = rx * Vector3::new(xs, l1, zs);
-    let d_c = Vector3::x() .cross(&v) * s;
+    let d_c = Vector3::x().cross(&v) * s;
     let d_f = rx * Vector3::new(dxs_df, 0.0, dzs_df) * s;
     let d_k = rx * Vector3::new(dxs_dk, 0.0, dzs_dk);
     let cols = [d_c, d_f, d_k].map(|d| mirror(leg, d));

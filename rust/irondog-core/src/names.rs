@@ -59,7 +59,10 @@ impl Leg {
 
     /// The leg with this name, if any.
     pub fn from_name(name: &str) -> Option<Leg> {
-        LEG_NAMES.iter().position(|n| *n == name).map(|i| Leg::ALL[i])
+        LEG_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map(|i| Leg::ALL[i])
     }
 
     /// The leg at this canonical index, if any.

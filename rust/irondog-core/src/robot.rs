@@ -84,7 +84,8 @@ pub struct LimitsConfig {
     /// Femur range [min, max] (rad) of the left legs; right legs use [−max, −min].
     /// Default [−1.0472, 1.7453] (−60° to 100°).
     pub femur: [f64; 2],
-    /// Tibia (knee) range [min, max] (rad), all legs. Default [0.3491, 2.4435] (20° to 140°).
+    /// Tibia (knee) range [min, max] (rad), all legs. Default [0.3491, 2.5307] (20° to 145°, the
+    /// six-bar's working range `sixbar.knee_range`).
     pub tibia: [f64; 2],
 }
 
@@ -129,7 +130,10 @@ fn range(field: &str, r: [f64; 2]) -> Result<()> {
     } else {
         Err(Error::InvalidValue {
             field: field.to_string(),
-            message: format!("must be [min, max] with min < max, got [{}, {}]", r[0], r[1]),
+            message: format!(
+                "must be [min, max] with min < max, got [{}, {}]",
+                r[0], r[1]
+            ),
         })
     }
 }
@@ -145,7 +149,9 @@ impl RobotConfig {
     pub fn from_toml_str(text: &str) -> Result<RobotConfig> {
         let table: toml::Table = text
             .parse()
-            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+            .map_err(|e: toml::de::Error| Error::ConfigParse {
+                message: e.to_string(),
+            })?;
         Self::from_table(table)
     }
 
@@ -156,14 +162,19 @@ impl RobotConfig {
         partial_toml: Option<&str>,
         overrides: &[(String, toml::Value)],
     ) -> Result<RobotConfig> {
-        let mut base: toml::Table = DEFAULT_CONFIG_TOML
-            .parse()
-            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+        let mut base: toml::Table =
+            DEFAULT_CONFIG_TOML
+                .parse()
+                .map_err(|e: toml::de::Error| Error::ConfigParse {
+                    message: e.to_string(),
+                })?;
         let keys = dotted_keys(&base);
         if let Some(text) = partial_toml {
-            let user: toml::Table = text
-                .parse()
-                .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+            let user: toml::Table =
+                text.parse()
+                    .map_err(|e: toml::de::Error| Error::ConfigParse {
+                        message: e.to_string(),
+                    })?;
             merge(&mut base, user, "", &keys)?;
         }
         for (key, value) in overrides {
@@ -174,13 +185,19 @@ impl RobotConfig {
 
     /// Every valid dotted key of the config, e.g. `femur.length`.
     pub fn valid_keys() -> Vec<String> {
-        DEFAULT_CONFIG_TOML.parse::<toml::Table>().map(|t| dotted_keys(&t)).unwrap_or_default()
+        DEFAULT_CONFIG_TOML
+            .parse::<toml::Table>()
+            .map(|t| dotted_keys(&t))
+            .unwrap_or_default()
     }
 
     fn from_table(table: toml::Table) -> Result<RobotConfig> {
-        let cfg: RobotConfig = toml::Value::Table(table)
-            .try_into()
-            .map_err(|e: toml::de::Error| Error::ConfigParse { message: e.to_string() })?;
+        let cfg: RobotConfig =
+            toml::Value::Table(table)
+                .try_into()
+                .map_err(|e: toml::de::Error| Error::ConfigParse {
+                    message: e.to_string(),
+                })?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -214,6 +231,15 @@ impl RobotConfig {
         range("limits.femur", self.limits.femur)?;
         range("limits.tibia", self.limits.tibia)?;
         self.sixbar.validate()?;
+        let ([lo, hi], [klo, khi]) = (self.limits.tibia, self.sixbar.knee_range);
+        if lo < klo || hi > khi {
+            return Err(Error::InvalidValue {
+                field: "limits.tibia".to_string(),
+                message: format!(
+                    "must lie within the six-bar's working range sixbar.knee_range = [{klo}, {khi}], got [{lo}, {hi}]"
+                ),
+            });
+        }
         self.gait.validate()?;
         Ok(())
     }
@@ -223,7 +249,11 @@ impl RobotConfig {
 fn dotted_keys(table: &toml::Table) -> Vec<String> {
     fn walk(t: &toml::Table, prefix: &str, out: &mut Vec<String>) {
         for (k, v) in t {
-            let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+            let key = if prefix.is_empty() {
+                k.clone()
+            } else {
+                format!("{prefix}.{k}")
+            };
             match v {
                 toml::Value::Table(sub) => walk(sub, &key, out),
                 _ => out.push(key),
@@ -236,12 +266,16 @@ fn dotted_keys(table: &toml::Table) -> Vec<String> {
 }
 
 fn unknown(key: &str, valid: &[String]) -> Error {
-    Error::UnknownKey { key: key.to_string(), suggestions: closest(key, valid, 3) }
+    Error::UnknownKey {
+        key: key.to_string(),
+        suggestions: closest(key, valid, 3),
+    }
 }
 
 /// The `n` valid keys closest to `key` by edit distance (ties keep file order).
 pub fn closest(key: &str, valid: &[String], n: usize) -> Vec<String> {
-    let mut scored: Vec<(usize, &String)> = valid.iter().map(|v| (levenshtein(key, v), v)).collect();
+    let mut scored: Vec<(usize, &String)> =
+        valid.iter().map(|v| (levenshtein(key, v), v)).collect();
     scored.sort_by_key(|(d, _)| *d);
     scored.into_iter().take(n).map(|(_, v)| v.clone()).collect()
 }
@@ -262,7 +296,11 @@ fn levenshtein(a: &str, b: &str) -> usize {
 
 fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str, valid: &[String]) -> Result<()> {
     for (k, v) in user {
-        let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+        let key = if prefix.is_empty() {
+            k.clone()
+        } else {
+            format!("{prefix}.{k}")
+        };
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(u)) => merge(b, u, &key, valid)?,
             (Some(toml::Value::Table(_)), _) => {
@@ -278,7 +316,12 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str, valid: &[Strin
     Ok(())
 }
 
-fn set_dotted(base: &mut toml::Table, key: &str, value: toml::Value, valid: &[String]) -> Result<()> {
+fn set_dotted(
+    base: &mut toml::Table,
+    key: &str,
+    value: toml::Value,
+    valid: &[String],
+) -> Result<()> {
     let Some((path, leaf)) = key.rsplit_once('.') else {
         return Err(unknown(key, valid));
     };
@@ -315,9 +358,27 @@ pub struct MassRow {
 
 /// Table 2 of the paper, grams converted to kg, with the link each part is lumped into.
 pub const TABLE2: [MassRow; 18] = [
-    MassRow { part: "Base", count: 2, unit_mass: 0.092, link: "trunk", note: "body plates" },
-    MassRow { part: "Femur", count: 4, unit_mass: 0.055, link: "femur", note: "the link" },
-    MassRow { part: "Tibia", count: 4, unit_mass: 0.048, link: "tibia", note: "the link" },
+    MassRow {
+        part: "Base",
+        count: 2,
+        unit_mass: 0.092,
+        link: "trunk",
+        note: "body plates",
+    },
+    MassRow {
+        part: "Femur",
+        count: 4,
+        unit_mass: 0.055,
+        link: "femur",
+        note: "the link",
+    },
+    MassRow {
+        part: "Tibia",
+        count: 4,
+        unit_mass: 0.048,
+        link: "tibia",
+        note: "the link",
+    },
     MassRow {
         part: "Actuator (coxa servo)",
         count: 4,
@@ -332,16 +393,76 @@ pub const TABLE2: [MassRow; 18] = [
         link: "coxa",
         note: "both at the hip, on the roll stage",
     },
-    MassRow { part: "Rolling servo mount", count: 4, unit_mass: 0.010, link: "trunk", note: "holds the coxa servo" },
-    MassRow { part: "Side servo mount", count: 4, unit_mass: 0.008, link: "coxa", note: "holds the femur/tibia pair" },
-    MassRow { part: "Servo horn", count: 4, unit_mass: 0.006, link: "femur", note: "femur servo output" },
-    MassRow { part: "Free linker", count: 4, unit_mass: 0.012, link: "femur", note: "six-bar, rides on the femur" },
-    MassRow { part: "Other parts", count: 1, unit_mass: 0.150, link: "trunk", note: "electronics" },
-    MassRow { part: "Servo arm", count: 4, unit_mass: 0.005, link: "coxa", note: "six-bar crank, hip axis" },
-    MassRow { part: "Long rod end", count: 4, unit_mass: 0.007, link: "femur", note: "six-bar, rides on the femur" },
-    MassRow { part: "Short rod end", count: 4, unit_mass: 0.0018, link: "femur", note: "six-bar, at the knee" },
-    MassRow { part: "Front head module", count: 1, unit_mass: 0.055, link: "trunk", note: "" },
-    MassRow { part: "Back shell for torso lock", count: 1, unit_mass: 0.048, link: "trunk", note: "" },
+    MassRow {
+        part: "Rolling servo mount",
+        count: 4,
+        unit_mass: 0.010,
+        link: "trunk",
+        note: "holds the coxa servo",
+    },
+    MassRow {
+        part: "Side servo mount",
+        count: 4,
+        unit_mass: 0.008,
+        link: "coxa",
+        note: "holds the femur/tibia pair",
+    },
+    MassRow {
+        part: "Servo horn",
+        count: 4,
+        unit_mass: 0.006,
+        link: "femur",
+        note: "femur servo output",
+    },
+    MassRow {
+        part: "Free linker",
+        count: 4,
+        unit_mass: 0.012,
+        link: "femur",
+        note: "six-bar, rides on the femur",
+    },
+    MassRow {
+        part: "Other parts",
+        count: 1,
+        unit_mass: 0.150,
+        link: "trunk",
+        note: "electronics",
+    },
+    MassRow {
+        part: "Servo arm",
+        count: 4,
+        unit_mass: 0.005,
+        link: "coxa",
+        note: "six-bar crank, hip axis",
+    },
+    MassRow {
+        part: "Long rod end",
+        count: 4,
+        unit_mass: 0.007,
+        link: "femur",
+        note: "six-bar, rides on the femur",
+    },
+    MassRow {
+        part: "Short rod end",
+        count: 4,
+        unit_mass: 0.0018,
+        link: "femur",
+        note: "six-bar, at the knee",
+    },
+    MassRow {
+        part: "Front head module",
+        count: 1,
+        unit_mass: 0.055,
+        link: "trunk",
+        note: "",
+    },
+    MassRow {
+        part: "Back shell for torso lock",
+        count: 1,
+        unit_mass: 0.048,
+        link: "trunk",
+        note: "",
+    },
     MassRow {
         part: "Side pitch mount (double servo module)",
         count: 2,
@@ -349,8 +470,20 @@ pub const TABLE2: [MassRow; 18] = [
         link: "coxa",
         note: "two parts shared by the four roll stages",
     },
-    MassRow { part: "Screws", count: 74, unit_mass: 0.001, link: "trunk", note: "lumped into the body" },
-    MassRow { part: "Battery", count: 1, unit_mass: 0.250, link: "trunk", note: "" },
+    MassRow {
+        part: "Screws",
+        count: 74,
+        unit_mass: 0.001,
+        link: "trunk",
+        note: "lumped into the body",
+    },
+    MassRow {
+        part: "Battery",
+        count: 1,
+        unit_mass: 0.250,
+        link: "trunk",
+        note: "",
+    },
 ];
 
 /// The derived robot model: the config plus what follows from it.
@@ -443,6 +576,10 @@ impl RobotModel {
 
     /// The standing pose of Table 5 for one leg: coxa 0, femur ±45° (left +), tibia 90°.
     pub fn standing_q(&self, leg: Leg) -> [f64; 3] {
-        [0.0, leg.side() * std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2]
+        [
+            0.0,
+            leg.side() * std::f64::consts::FRAC_PI_4,
+            std::f64::consts::FRAC_PI_2,
+        ]
     }
 }

@@ -38,7 +38,10 @@ fn shape(out: &mut String, origin: [f64; 3], geometry: &str, rgba: &str) {
             v3(origin)
         );
         if tag == "visual" {
-            let _ = writeln!(out, "      <material name=\"m_{rgba}\"><color rgba=\"{rgba}\"/></material>");
+            let _ = writeln!(
+                out,
+                "      <material name=\"m_{rgba}\"><color rgba=\"{rgba}\"/></material>"
+            );
         }
         let _ = writeln!(out, "    </{tag}>");
     }
@@ -69,12 +72,21 @@ pub fn knee_limits(sixbar: &SixBar, stall_torque: f64, no_load_speed: f64) -> Re
 pub fn urdf(model: &RobotModel) -> Result<String> {
     let c = &model.config;
     let sixbar = SixBar::new(c)?;
-    let (knee_effort, knee_velocity) = knee_limits(&sixbar, c.servo.stall_torque, c.servo.no_load_speed)?;
+    let (knee_effort, knee_velocity) =
+        knee_limits(&sixbar, c.servo.stall_torque, c.servo.no_load_speed)?;
     let mut out = String::new();
-    let _ = writeln!(out, "<?xml version=\"1.0\"?>\n<robot name=\"iron_dog_mini\">");
+    let _ = writeln!(
+        out,
+        "<?xml version=\"1.0\"?>\n<robot name=\"iron_dog_mini\">"
+    );
     let _ = writeln!(out, "  <link name=\"trunk\">");
     inertial(&mut out, c.trunk.mass, [0.0; 3], &model.trunk_inertia());
-    shape(&mut out, [0.0; 3], &box_geom([c.trunk.length, c.trunk.width, c.trunk.height]), "0.2 0.2 0.2 1");
+    shape(
+        &mut out,
+        [0.0; 3],
+        &box_geom([c.trunk.length, c.trunk.width, c.trunk.height]),
+        "0.2 0.2 0.2 1",
+    );
     let _ = writeln!(out, "  </link>");
     for leg in Leg::ALL {
         let n = leg.name();
@@ -82,7 +94,15 @@ pub fn urdf(model: &RobotModel) -> Result<String> {
         let hip = model.hip(leg);
         let l1 = c.legs.coxa_offset;
         let limits = |j: usize| model.joint_limits(leg, j);
-        let joint = |out: &mut String, name: &str, parent: &str, child: &str, xyz: [f64; 3], axis: [f64; 3], lim: [f64; 2], effort: f64, vel: f64| {
+        let joint = |out: &mut String,
+                     name: &str,
+                     parent: &str,
+                     child: &str,
+                     xyz: [f64; 3],
+                     axis: [f64; 3],
+                     lim: [f64; 2],
+                     effort: f64,
+                     vel: f64| {
             let _ = writeln!(
                 out,
                 "  <joint name=\"{name}\" type=\"revolute\">\n    <parent link=\"{parent}\"/>\n    \
@@ -95,24 +115,89 @@ pub fn urdf(model: &RobotModel) -> Result<String> {
             );
         };
         let (servo_t, servo_w) = (c.servo.stall_torque, c.servo.no_load_speed);
-        joint(&mut out, &format!("{n}_coxa"), "trunk", &format!("{n}_coxa"), [hip.x, hip.y, hip.z], [1.0, 0.0, 0.0], limits(0), servo_t, servo_w);
+        joint(
+            &mut out,
+            &format!("{n}_coxa"),
+            "trunk",
+            &format!("{n}_coxa"),
+            [hip.x, hip.y, hip.z],
+            [1.0, 0.0, 0.0],
+            limits(0),
+            servo_t,
+            servo_w,
+        );
         let _ = writeln!(out, "  <link name=\"{n}_coxa\">");
         let com = model.coxa_com_local();
-        inertial(&mut out, c.coxa.mass, [com.x, s * com.y, com.z], &model.coxa_inertia());
-        shape(&mut out, [com.x, s * com.y, com.z], &box_geom(c.coxa.size), "0.1 0.1 0.6 1");
+        inertial(
+            &mut out,
+            c.coxa.mass,
+            [com.x, s * com.y, com.z],
+            &model.coxa_inertia(),
+        );
+        shape(
+            &mut out,
+            [com.x, s * com.y, com.z],
+            &box_geom(c.coxa.size),
+            "0.1 0.1 0.6 1",
+        );
         let _ = writeln!(out, "  </link>");
-        joint(&mut out, &format!("{n}_femur"), &format!("{n}_coxa"), &format!("{n}_femur"), [0.0, s * l1, 0.0], [0.0, s, 0.0], limits(1), servo_t, servo_w);
+        joint(
+            &mut out,
+            &format!("{n}_femur"),
+            &format!("{n}_coxa"),
+            &format!("{n}_femur"),
+            [0.0, s * l1, 0.0],
+            [0.0, s, 0.0],
+            limits(1),
+            servo_t,
+            servo_w,
+        );
         let f = &c.femur;
         let _ = writeln!(out, "  <link name=\"{n}_femur\">");
-        inertial(&mut out, f.mass, [0.0, 0.0, -f.length / 2.0], &model.femur_inertia());
-        shape(&mut out, [0.0, 0.0, -f.length / 2.0], &box_geom([f.width, f.thickness, f.length]), "0.8 0.4 0.1 1");
+        inertial(
+            &mut out,
+            f.mass,
+            [0.0, 0.0, -f.length / 2.0],
+            &model.femur_inertia(),
+        );
+        shape(
+            &mut out,
+            [0.0, 0.0, -f.length / 2.0],
+            &box_geom([f.width, f.thickness, f.length]),
+            "0.8 0.4 0.1 1",
+        );
         let _ = writeln!(out, "  </link>");
-        joint(&mut out, &format!("{n}_tibia"), &format!("{n}_femur"), &format!("{n}_tibia"), [0.0, 0.0, -f.length], [0.0, -1.0, 0.0], limits(2), knee_effort, knee_velocity);
+        joint(
+            &mut out,
+            &format!("{n}_tibia"),
+            &format!("{n}_femur"),
+            &format!("{n}_tibia"),
+            [0.0, 0.0, -f.length],
+            [0.0, -1.0, 0.0],
+            limits(2),
+            knee_effort,
+            knee_velocity,
+        );
         let t = &c.tibia;
         let _ = writeln!(out, "  <link name=\"{n}_tibia\">");
-        inertial(&mut out, t.mass, [0.0, 0.0, -t.length / 2.0], &model.tibia_inertia());
-        shape(&mut out, [0.0, 0.0, -t.length / 2.0], &box_geom([t.width, t.thickness, t.length]), "0.8 0.8 0.8 1");
-        shape(&mut out, [0.0, 0.0, -t.length], &format!("<sphere radius=\"{}\"/>", c.legs.foot_radius), "0.1 0.1 0.1 1");
+        inertial(
+            &mut out,
+            t.mass,
+            [0.0, 0.0, -t.length / 2.0],
+            &model.tibia_inertia(),
+        );
+        shape(
+            &mut out,
+            [0.0, 0.0, -t.length / 2.0],
+            &box_geom([t.width, t.thickness, t.length]),
+            "0.8 0.8 0.8 1",
+        );
+        shape(
+            &mut out,
+            [0.0, 0.0, -t.length],
+            &format!("<sphere radius=\"{}\"/>", c.legs.foot_radius),
+            "0.1 0.1 0.1 1",
+        );
         let _ = writeln!(out, "  </link>");
         let _ = writeln!(
             out,
@@ -126,4 +211,3 @@ pub fn urdf(model: &RobotModel) -> Result<String> {
     let _ = writeln!(out, "</robot>");
     Ok(out)
 }
-

@@ -123,7 +123,11 @@ fn out_of_reach_is_an_unreachable_error_with_target_and_reach() {
     let m = model();
     let p = Vector3::new(0.12, -0.11, -0.40);
     match leg_ik(&m, Leg::FR, p) {
-        Err(Error::Unreachable { leg, target, reason }) => {
+        Err(Error::Unreachable {
+            leg,
+            target,
+            reason,
+        }) => {
             assert_eq!(leg, "FR");
             assert_eq!(target, [0.12, -0.11, -0.40]);
             assert!(reason.contains("reach is 0.0500..0.2900 m"), "{reason}");
@@ -131,7 +135,10 @@ fn out_of_reach_is_an_unreachable_error_with_target_and_reach() {
         other => panic!("expected Unreachable, got {other:?}"),
     }
     // Inside the coxa offset cylinder.
-    assert!(matches!(leg_ik(&m, Leg::FL, m.hip(Leg::FL)), Err(Error::Unreachable { .. })));
+    assert!(matches!(
+        leg_ik(&m, Leg::FL, m.hip(Leg::FL)),
+        Err(Error::Unreachable { .. })
+    ));
     // Not finite.
     assert!(matches!(
         leg_ik(&m, Leg::FL, Vector3::new(f64::NAN, 0.0, -0.2)),
@@ -164,8 +171,8 @@ fn paper_eq40_sign() {
     let p = leg_fk(&m, leg, q) - m.hip(leg);
     let r2 = p.norm_squared();
     let k_ours = ((r2 - l1 * l1 - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)).acos();
-    let k_paper = std::f64::consts::PI
-        - ((l2 * l2 + l3 * l3 - r2 - l1 * l1) / (2.0 * l2 * l3)).acos();
+    let k_paper =
+        std::f64::consts::PI - ((l2 * l2 + l3 * l3 - r2 - l1 * l1) / (2.0 * l2 * l3)).acos();
     assert!((k_ours - q[2]).abs() < 1e-12);
     let mut qp = q;
     qp[2] = k_paper;
@@ -175,7 +182,10 @@ fn paper_eq40_sign() {
 
 /// The 12 body-pose scenarios of Fig. 18 (2–12 plus the natural stance), feet fixed.
 fn fig18_poses() -> Vec<(&'static str, BodyPose)> {
-    let t = |x: f64, y: f64, z: f64| BodyPose { translation: [x, y, z], rpy: [0.0; 3] };
+    let t = |x: f64, y: f64, z: f64| BodyPose {
+        translation: [x, y, z],
+        rpy: [0.0; 3],
+    };
     let r = |a: f64, b: f64, c: f64| BodyPose {
         translation: [0.0; 3],
         rpy: [a.to_radians(), b.to_radians(), c.to_radians()],
@@ -208,7 +218,10 @@ fn body_ik_keeps_the_feet_fixed_in_every_fig18_scenario() {
         let t = Vector3::from(pose.translation);
         for leg in Leg::ALL {
             let p = r * leg_fk(&m, leg, q[leg.index()]) + t;
-            assert!((p - feet[leg.index()]).norm() < 1e-9, "scenario {name}, leg {leg}");
+            assert!(
+                (p - feet[leg.index()]).norm() < 1e-9,
+                "scenario {name}, leg {leg}"
+            );
         }
     }
 }
@@ -224,7 +237,10 @@ fn body_ik_moves_the_joints() {
             assert!((still[leg.index()][j] - q0[j]).abs() < 1e-9);
         }
     }
-    let rolled = BodyPose { translation: [0.0; 3], rpy: [0.2, 0.0, 0.0] };
+    let rolled = BodyPose {
+        translation: [0.0; 3],
+        rpy: [0.2, 0.0, 0.0],
+    };
     let q = irondog_core::kinematics::body_ik(&m, &rolled, &feet).expect("roll");
     // A roll turns every coxa the same way (all coxa axes are +x).
     let signs: Vec<f64> = Leg::ALL.iter().map(|l| q[l.index()][0].signum()).collect();

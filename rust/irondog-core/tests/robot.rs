@@ -7,7 +7,10 @@ use irondog_core::{Error, RobotConfig, RobotModel};
 fn total_mass_is_table2_to_a_tenth_of_a_gram() {
     let m = RobotModel::default();
     assert!((m.total_mass() - 2.5722).abs() < 1e-4, "{}", m.total_mass());
-    let table: f64 = TABLE2.iter().map(|r| f64::from(r.count) * r.unit_mass).sum();
+    let table: f64 = TABLE2
+        .iter()
+        .map(|r| f64::from(r.count) * r.unit_mass)
+        .sum();
     assert!((table - 2.5722).abs() < 1e-9, "{table}");
 }
 
@@ -16,7 +19,11 @@ fn link_masses_are_the_table2_rows_they_carry() {
     let m = RobotModel::default();
     let [trunk, coxa, femur, tibia] = m.link_masses();
     let sum = |link: &str| -> f64 {
-        TABLE2.iter().filter(|r| r.link == link).map(|r| f64::from(r.count) * r.unit_mass).sum()
+        TABLE2
+            .iter()
+            .filter(|r| r.link == link)
+            .map(|r| f64::from(r.count) * r.unit_mass)
+            .sum()
     };
     assert!((sum("trunk") - trunk).abs() < 1e-9);
     assert!((sum("coxa") - 4.0 * coxa).abs() < 1e-9);
@@ -24,8 +31,11 @@ fn link_masses_are_the_table2_rows_they_carry() {
     assert!((sum("tibia") - 4.0 * tibia).abs() < 1e-9);
     // All three servos of a leg are at the hip: the coxa servo on the trunk, the other two on
     // the coxa; none on the femur or tibia.
-    let servo_links: Vec<&str> =
-        TABLE2.iter().filter(|r| r.part.starts_with("Actuator")).map(|r| r.link).collect();
+    let servo_links: Vec<&str> = TABLE2
+        .iter()
+        .filter(|r| r.part.starts_with("Actuator"))
+        .map(|r| r.link)
+        .collect();
     assert_eq!(servo_links, ["trunk", "coxa"]);
 }
 
@@ -44,7 +54,12 @@ fn shipped_values_are_the_papers() {
 #[test]
 fn inertias_are_positive_definite_and_obey_the_triangle_inequality() {
     let m = RobotModel::default();
-    for inertia in [m.trunk_inertia(), m.coxa_inertia(), m.femur_inertia(), m.tibia_inertia()] {
+    for inertia in [
+        m.trunk_inertia(),
+        m.coxa_inertia(),
+        m.femur_inertia(),
+        m.tibia_inertia(),
+    ] {
         let d = inertia.diagonal();
         assert!(d.iter().all(|v| *v > 0.0));
         assert!(d[0] + d[1] >= d[2] && d[1] + d[2] >= d[0] && d[0] + d[2] >= d[1]);
@@ -78,8 +93,11 @@ fn an_inverted_limit_names_the_field() {
 
 #[test]
 fn an_unknown_key_names_the_closest_valid_keys() {
-    let e = RobotConfig::with_overrides(None, &[("femur.lenght".to_string(), toml::Value::Float(0.1))])
-        .unwrap_err();
+    let e = RobotConfig::with_overrides(
+        None,
+        &[("femur.lenght".to_string(), toml::Value::Float(0.1))],
+    )
+    .unwrap_err();
     match &e {
         Error::UnknownKey { key, suggestions } => {
             assert_eq!(key, "femur.lenght");
@@ -89,7 +107,10 @@ fn an_unknown_key_names_the_closest_valid_keys() {
     }
     // Unknown keys in a partial TOML document too.
     let e = RobotConfig::with_overrides(Some("[trunk]\nmas = 1.0\n"), &[]).unwrap_err();
-    assert!(matches!(e, Error::UnknownKey { ref suggestions, .. } if suggestions[0] == "trunk.mass"), "{e}");
+    assert!(
+        matches!(e, Error::UnknownKey { ref suggestions, .. } if suggestions[0] == "trunk.mass"),
+        "{e}"
+    );
     // And in a complete document, through serde's deny_unknown_fields.
     let text = format!("{DEFAULT_CONFIG_TOML}\n[extra]\nx = 1\n");
     let e = RobotConfig::from_toml_str(&text).unwrap_err();
@@ -110,8 +131,19 @@ fn overrides_apply_and_a_partial_file_merges() {
 
 #[test]
 fn a_wrong_type_is_a_parse_error_naming_the_key() {
-    let e = RobotConfig::with_overrides(None, &[("femur.mass".to_string(), toml::Value::String("x".into()))])
-        .unwrap_err();
+    let e = RobotConfig::with_overrides(
+        None,
+        &[("femur.mass".to_string(), toml::Value::String("x".into()))],
+    )
+    .unwrap_err();
     assert!(matches!(e, Error::ConfigParse { .. }), "{e:?}");
     assert!(e.to_string().contains("mass"), "{e}");
+}
+
+#[test]
+fn the_knee_limits_must_fit_the_six_bar() {
+    let v = toml::Value::Array(vec![toml::Value::Float(0.1), toml::Value::Float(2.0)]);
+    let e = RobotConfig::with_overrides(None, &[("limits.tibia".to_string(), v)]).unwrap_err();
+    assert_eq!(field_of(e.clone()), "limits.tibia");
+    assert!(e.to_string().contains("sixbar.knee_range"), "{e}");
 }
