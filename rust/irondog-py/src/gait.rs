@@ -25,8 +25,11 @@ fn bezier<'py>(
     let mut out = Array2::<f64>::zeros((t.len(), dim));
     macro_rules! run {
         ($d:literal) => {{
-            let pts: Vec<[f64; $d]> =
-                points.rows().into_iter().map(|r| std::array::from_fn(|j| r[j])).collect();
+            let pts: Vec<[f64; $d]> = points
+                .rows()
+                .into_iter()
+                .map(|r| std::array::from_fn(|j| r[j]))
+                .collect();
             for (i, ti) in t.iter().enumerate() {
                 let p = gait::bezier_nd(&pts, *ti).map_err(|e| elem("t")((i, e)))?;
                 for j in 0..$d {
@@ -70,7 +73,9 @@ fn foot_targets<'py>(
     let t = t.as_array();
     let mut out = Array3::<f64>::zeros((t.len(), 4, 3));
     for (i, ti) in t.iter().enumerate() {
-        let feet = gait.foot_targets(*ti, pattern, &cmd).map_err(|e| elem("t")((i, e)))?;
+        let feet = gait
+            .foot_targets(*ti, pattern, &cmd)
+            .map_err(|e| elem("t")((i, e)))?;
         for (l, p) in feet.iter().enumerate() {
             for j in 0..3 {
                 out[[i, l, j]] = p[j];
@@ -102,7 +107,11 @@ fn gait_phase<'py>(
 
 /// A pattern's settings: period, duty, offsets, swing and stance durations and limits.
 #[pyfunction]
-fn gait_pattern_info<'py>(py: Python<'py>, robot: &Robot, pattern: &str) -> Result<Bound<'py, PyDict>> {
+fn gait_pattern_info<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    pattern: &str,
+) -> Result<Bound<'py, PyDict>> {
     let pattern = Pattern::from_name(pattern)?;
     let gait = robot.gait("default")?;
     let lim = gait.limits(pattern);
@@ -121,7 +130,11 @@ fn gait_pattern_info<'py>(py: Python<'py>, robot: &Robot, pattern: &str) -> Resu
 
 /// The swing shape's step-normalized control points (u, w) of a preset, shape (14, 2).
 #[pyfunction]
-fn gait_shape<'py>(py: Python<'py>, robot: &Robot, preset: &str) -> Result<Bound<'py, PyArray2<f64>>> {
+fn gait_shape<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    preset: &str,
+) -> Result<Bound<'py, PyArray2<f64>>> {
     let gait = robot.gait(preset)?;
     let s = gait.shape();
     Ok(Array2::from_shape_fn((s.len(), 2), |(i, j)| s[i][j]).into_pyarray(py))

@@ -33,27 +33,43 @@ pub fn check_cols(arg: &str, a: &ArrayView2<'_, f64>, cols: usize) -> Result<()>
 }
 
 #[pyfunction]
-fn leg_fk<'py>(py: Python<'py>, robot: &Robot, leg: &str, q: PyReadonlyArray2<'py, f64>) -> Result<Bound<'py, PyArray2<f64>>> {
+fn leg_fk<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    leg: &str,
+    q: PyReadonlyArray2<'py, f64>,
+) -> Result<Bound<'py, PyArray2<f64>>> {
     let leg = leg_arg(leg)?;
     let q = q.as_array();
     check_cols("q", &q, 3)?;
     let mut out = Array2::<f64>::zeros((q.nrows(), 3));
     for (i, row) in q.rows().into_iter().enumerate() {
         let p = kin::leg_fk(&robot.model, leg, [row[0], row[1], row[2]]);
-        out.row_mut(i).assign(&numpy::ndarray::arr1(&[p.x, p.y, p.z]));
+        out.row_mut(i)
+            .assign(&numpy::ndarray::arr1(&[p.x, p.y, p.z]));
     }
     Ok(out.into_pyarray(py))
 }
 
 #[pyfunction]
-fn leg_ik<'py>(py: Python<'py>, robot: &Robot, leg: &str, xyz: PyReadonlyArray2<'py, f64>) -> Result<Bound<'py, PyArray2<f64>>> {
+fn leg_ik<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    leg: &str,
+    xyz: PyReadonlyArray2<'py, f64>,
+) -> Result<Bound<'py, PyArray2<f64>>> {
     let leg = leg_arg(leg)?;
     let xyz = xyz.as_array();
     check_cols("xyz", &xyz, 3)?;
     let mut out = Array2::<f64>::zeros((xyz.nrows(), 3));
     for (i, row) in xyz.rows().into_iter().enumerate() {
-        let q = kin::leg_ik(&robot.model, leg, Vector3::new(row[0], row[1], row[2]))
-            .map_err(|source| Error::Element { arg: "xyz", index: i, source })?;
+        let q = kin::leg_ik(&robot.model, leg, Vector3::new(row[0], row[1], row[2])).map_err(
+            |source| Error::Element {
+                arg: "xyz",
+                index: i,
+                source,
+            },
+        )?;
         out.row_mut(i).assign(&numpy::ndarray::arr1(&q));
     }
     Ok(out.into_pyarray(py))
@@ -79,11 +95,18 @@ fn body_ik<'py>(
     let mut out = Array3::<f64>::zeros((pose.nrows(), 4, 3));
     for i in 0..pose.nrows() {
         let p = pose.row(i);
-        let bp = BodyPose { translation: [p[0], p[1], p[2]], rpy: [p[3], p[4], p[5]] };
-        let f: [Vector3<f64>; 4] =
-            std::array::from_fn(|l| Vector3::new(feet[[i, l, 0]], feet[[i, l, 1]], feet[[i, l, 2]]));
-        let q = kin::body_ik(&robot.model, &bp, &f)
-            .map_err(|source| Error::Element { arg: "pose", index: i, source })?;
+        let bp = BodyPose {
+            translation: [p[0], p[1], p[2]],
+            rpy: [p[3], p[4], p[5]],
+        };
+        let f: [Vector3<f64>; 4] = std::array::from_fn(|l| {
+            Vector3::new(feet[[i, l, 0]], feet[[i, l, 1]], feet[[i, l, 2]])
+        });
+        let q = kin::body_ik(&robot.model, &bp, &f).map_err(|source| Error::Element {
+            arg: "pose",
+            index: i,
+            source,
+        })?;
         for (l, ql) in q.iter().enumerate() {
             for (j, v) in ql.iter().enumerate() {
                 out[[i, l, j]] = *v;

@@ -15,7 +15,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add("JOINT_NAMES", irondog_core::JOINT_NAMES.to_vec())?;
     m.add("LEG_NAMES", irondog_core::LEG_NAMES.to_vec())?;
-    m.add("DEFAULT_CONFIG_TOML", irondog_core::robot::DEFAULT_CONFIG_TOML)?;
+    m.add(
+        "DEFAULT_CONFIG_TOML",
+        irondog_core::robot::DEFAULT_CONFIG_TOML,
+    )?;
     robot::register(m)?;
     kinematics::register(m)?;
     gait::register(m)?;

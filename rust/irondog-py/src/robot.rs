@@ -44,7 +44,10 @@ fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> Result<toml::Value> {
     if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
         let items: Vec<Bound<'_, PyAny>> = v.try_iter()?.collect::<PyResult<_>>()?;
         return Ok(toml::Value::Array(
-            items.iter().map(|x| to_toml(key, x)).collect::<Result<_>>()?,
+            items
+                .iter()
+                .map(|x| to_toml(key, x))
+                .collect::<Result<_>>()?,
         ));
     }
     // numpy scalars and other numbers
@@ -71,14 +74,23 @@ impl Robot {
         let config = RobotConfig::with_overrides(toml_text, &overrides)?;
         let model = RobotModel::new(config);
         let sixbar = SixBar::new(&model.config)?;
-        let gaits = [Gait::from_model(&model, "default")?, Gait::from_model(&model, "paper")?];
-        Ok(Robot { model, sixbar, gaits })
+        let gaits = [
+            Gait::from_model(&model, "default")?,
+            Gait::from_model(&model, "paper")?,
+        ];
+        Ok(Robot {
+            model,
+            sixbar,
+            gaits,
+        })
     }
 
     /// The config as a TOML document.
     fn config_toml(&self) -> Result<String> {
         toml::to_string(&self.model.config).map_err(|e| {
-            Error::Core(irondog_core::Error::ConfigParse { message: e.to_string() })
+            Error::Core(irondog_core::Error::ConfigParse {
+                message: e.to_string(),
+            })
         })
     }
 
@@ -102,7 +114,10 @@ impl Robot {
 
     /// The standing pose of Table 5 (rad), 12 values in `JOINT_NAMES` order.
     fn standing_q(&self) -> Vec<f64> {
-        irondog_core::Leg::ALL.iter().flat_map(|leg| self.model.standing_q(*leg)).collect()
+        irondog_core::Leg::ALL
+            .iter()
+            .flat_map(|leg| self.model.standing_q(*leg))
+            .collect()
     }
 
     /// The URDF.
@@ -119,7 +134,10 @@ impl Robot {
     /// Table 2 rows: (part, count, unit mass kg, link, note).
     #[staticmethod]
     fn mass_table() -> Vec<(&'static str, u32, f64, &'static str, &'static str)> {
-        TABLE2.iter().map(|r| (r.part, r.count, r.unit_mass, r.link, r.note)).collect()
+        TABLE2
+            .iter()
+            .map(|r| (r.part, r.count, r.unit_mass, r.link, r.note))
+            .collect()
     }
 }
 

@@ -32,33 +32,70 @@ fn map2<'py>(
     same_len(&femur, &x, x_name)?;
     let mut out = Array1::<f64>::zeros(x.len());
     for i in 0..x.len() {
-        out[i] = f(femur[i], x[i]).map_err(|source| Error::Element { arg: x_name, index: i, source })?;
+        out[i] = f(femur[i], x[i]).map_err(|source| Error::Element {
+            arg: x_name,
+            index: i,
+            source,
+        })?;
     }
     Ok(out.into_pyarray(py))
 }
 
 #[pyfunction]
-fn knee_from_servo<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArray1<'py, f64>, servo: PyReadonlyArray1<'py, f64>) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| robot.sixbar.knee_from_servo(f, s))
+fn knee_from_servo<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: PyReadonlyArray1<'py, f64>,
+    servo: PyReadonlyArray1<'py, f64>,
+) -> Result<Bound<'py, PyArray1<f64>>> {
+    map2(py, femur, servo, "servo", |f, s| {
+        robot.sixbar.knee_from_servo(f, s)
+    })
 }
 
 #[pyfunction]
-fn servo_from_knee<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArray1<'py, f64>, knee: PyReadonlyArray1<'py, f64>) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, knee, "knee", |f, k| robot.sixbar.servo_from_knee(f, k))
+fn servo_from_knee<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: PyReadonlyArray1<'py, f64>,
+    knee: PyReadonlyArray1<'py, f64>,
+) -> Result<Bound<'py, PyArray1<f64>>> {
+    map2(py, femur, knee, "knee", |f, k| {
+        robot.sixbar.servo_from_knee(f, k)
+    })
 }
 
 #[pyfunction]
-fn transmission_ratio<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArray1<'py, f64>, servo: PyReadonlyArray1<'py, f64>) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| robot.sixbar.transmission_ratio(f, s))
+fn transmission_ratio<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: PyReadonlyArray1<'py, f64>,
+    servo: PyReadonlyArray1<'py, f64>,
+) -> Result<Bound<'py, PyArray1<f64>>> {
+    map2(py, femur, servo, "servo", |f, s| {
+        robot.sixbar.transmission_ratio(f, s)
+    })
 }
 
 #[pyfunction]
-fn knee_femur_partial<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArray1<'py, f64>, servo: PyReadonlyArray1<'py, f64>) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| robot.sixbar.knee_femur_partial(f, s))
+fn knee_femur_partial<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: PyReadonlyArray1<'py, f64>,
+    servo: PyReadonlyArray1<'py, f64>,
+) -> Result<Bound<'py, PyArray1<f64>>> {
+    map2(py, femur, servo, "servo", |f, s| {
+        robot.sixbar.knee_femur_partial(f, s)
+    })
 }
 
 #[pyfunction]
-fn transmission_angles<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArray1<'py, f64>, servo: PyReadonlyArray1<'py, f64>) -> Result<Bound<'py, PyArray2<f64>>> {
+fn transmission_angles<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: PyReadonlyArray1<'py, f64>,
+    servo: PyReadonlyArray1<'py, f64>,
+) -> Result<Bound<'py, PyArray2<f64>>> {
     let (femur, servo) = (femur.as_array(), servo.as_array());
     same_len(&femur, &servo, "servo")?;
     let mut out = Array2::<f64>::zeros((servo.len(), 2));
@@ -66,7 +103,11 @@ fn transmission_angles<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArr
         let a = robot
             .sixbar
             .transmission_angles(femur[i], servo[i])
-            .map_err(|source| Error::Element { arg: "servo", index: i, source })?;
+            .map_err(|source| Error::Element {
+                arg: "servo",
+                index: i,
+                source,
+            })?;
         out[[i, 0]] = a[0];
         out[[i, 1]] = a[1];
     }
@@ -75,10 +116,24 @@ fn transmission_angles<'py>(py: Python<'py>, robot: &Robot, femur: PyReadonlyArr
 
 /// The linkage's pivot points in the leg plane, (x, z) in m, for one (femur, servo) pair.
 #[pyfunction]
-fn linkage_points<'py>(py: Python<'py>, robot: &Robot, femur: f64, servo: f64) -> Result<Bound<'py, PyDict>> {
+fn linkage_points<'py>(
+    py: Python<'py>,
+    robot: &Robot,
+    femur: f64,
+    servo: f64,
+) -> Result<Bound<'py, PyDict>> {
     let p = robot.sixbar.linkage_points(femur, servo)?;
     let d = PyDict::new(py);
-    for (name, v) in [("F", p.f), ("A", p.a), ("B", p.b), ("P", p.p), ("C", p.c), ("D", p.d), ("K", p.k), ("foot", p.foot)] {
+    for (name, v) in [
+        ("F", p.f),
+        ("A", p.a),
+        ("B", p.b),
+        ("P", p.p),
+        ("C", p.c),
+        ("D", p.d),
+        ("K", p.k),
+        ("foot", p.foot),
+    ] {
         d.set_item(name, v.to_vec())?;
     }
     Ok(d)
