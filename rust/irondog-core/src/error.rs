@@ -60,3 +60,21 @@ pub enum Error {
         got: String,
     },
 }
+
+/// `Ok` if `v` is finite and `ok`; else an [`Error::InvalidValue`] on `field` saying that it
+/// must be `what`, with the value given.
+pub(crate) fn check_value(field: &str, v: f64, ok: bool, what: &str) -> Result<()> {
+    if v.is_finite() && ok {
+        Ok(())
+    } else {
+        Err(Error::InvalidValue {
+            field: field.to_string(),
+            message: format!("must be {what}, got {v}"),
+        })
+    }
+}
+
+/// `Ok` if `v` is a finite number > 0 (see [`check_value`]).
+pub(crate) fn check_positive(field: &str, v: f64) -> Result<()> {
+    check_value(field, v, v > 0.0, "a finite number > 0")
+}

@@ -39,7 +39,7 @@ use std::fmt;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_value};
 use crate::kinematics;
 use crate::names::Leg;
 use crate::robot::RobotModel;
@@ -374,20 +374,9 @@ pub struct GaitConfig {
     pub creep: PatternConfig,
 }
 
-fn check(field: &str, v: f64, ok: bool, what: &str) -> Result<()> {
-    if v.is_finite() && ok {
-        Ok(())
-    } else {
-        Err(Error::InvalidValue {
-            field: field.to_string(),
-            message: format!("must be {what}, got {v}"),
-        })
-    }
-}
-
 impl PatternConfig {
     fn validate(&self, name: &str) -> Result<()> {
-        check(
+        check_value(
             &format!("gait.{name}.period"),
             self.period,
             self.period > 0.0,
@@ -398,7 +387,7 @@ impl PatternConfig {
             ("max_vy", self.max_vy),
             ("max_yaw_rate", self.max_yaw_rate),
         ] {
-            check(
+            check_value(
                 &format!("gait.{name}.{key}"),
                 v,
                 v >= 0.0,
@@ -427,19 +416,19 @@ impl GaitConfig {
     /// Check every value (finite, periods and lengths > 0, limits >= 0). That the limits fit
     /// `max_step` depends on the robot and is checked by [`Gait::new`].
     pub fn validate(&self) -> Result<()> {
-        check(
+        check_value(
             "gait.clearance",
             self.clearance,
             self.clearance > 0.0,
             "a finite number > 0 (m)",
         )?;
-        check(
+        check_value(
             "gait.max_step",
             self.max_step,
             self.max_step > 0.0,
             "a finite number > 0 (m)",
         )?;
-        check(
+        check_value(
             "gait.stance_z_offset",
             self.stance_z_offset,
             true,

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_positive};
 use crate::names::Leg;
 
 /// The shipped Iron Dog Mini config (`python/irondog/configs/iron_dog_mini.toml`).
@@ -113,17 +113,6 @@ pub struct RobotConfig {
     pub gait: crate::gait::GaitConfig,
 }
 
-fn positive(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::InvalidValue {
-            field: field.to_string(),
-            message: format!("must be a finite number > 0, got {v}"),
-        })
-    }
-}
-
 fn range(field: &str, r: [f64; 2]) -> Result<()> {
     if r.iter().all(|v| v.is_finite()) && r[0] < r[1] {
         Ok(())
@@ -205,28 +194,28 @@ impl RobotConfig {
     /// Check every value: lengths and masses positive, ranges ordered.
     pub fn validate(&self) -> Result<()> {
         let t = &self.trunk;
-        positive("trunk.length", t.length)?;
-        positive("trunk.width", t.width)?;
-        positive("trunk.height", t.height)?;
-        positive("trunk.mass", t.mass)?;
+        check_positive("trunk.length", t.length)?;
+        check_positive("trunk.width", t.width)?;
+        check_positive("trunk.height", t.height)?;
+        check_positive("trunk.mass", t.mass)?;
         let l = &self.legs;
-        positive("legs.hip_x", l.hip_x)?;
-        positive("legs.hip_y", l.hip_y)?;
-        positive("legs.coxa_offset", l.coxa_offset)?;
-        positive("legs.foot_radius", l.foot_radius)?;
-        positive("coxa.mass", self.coxa.mass)?;
+        check_positive("legs.hip_x", l.hip_x)?;
+        check_positive("legs.hip_y", l.hip_y)?;
+        check_positive("legs.coxa_offset", l.coxa_offset)?;
+        check_positive("legs.foot_radius", l.foot_radius)?;
+        check_positive("coxa.mass", self.coxa.mass)?;
         for (i, s) in self.coxa.size.iter().enumerate() {
-            positive(&format!("coxa.size[{i}]"), *s)?;
+            check_positive(&format!("coxa.size[{i}]"), *s)?;
         }
         for (name, bar) in [("femur", &self.femur), ("tibia", &self.tibia)] {
-            positive(&format!("{name}.length"), bar.length)?;
-            positive(&format!("{name}.width"), bar.width)?;
-            positive(&format!("{name}.thickness"), bar.thickness)?;
-            positive(&format!("{name}.mass"), bar.mass)?;
+            check_positive(&format!("{name}.length"), bar.length)?;
+            check_positive(&format!("{name}.width"), bar.width)?;
+            check_positive(&format!("{name}.thickness"), bar.thickness)?;
+            check_positive(&format!("{name}.mass"), bar.mass)?;
         }
-        positive("servo.stall_torque", self.servo.stall_torque)?;
-        positive("servo.no_load_speed", self.servo.no_load_speed)?;
-        positive("servo.mass", self.servo.mass)?;
+        check_positive("servo.stall_torque", self.servo.stall_torque)?;
+        check_positive("servo.no_load_speed", self.servo.no_load_speed)?;
+        check_positive("servo.mass", self.servo.mass)?;
         range("limits.coxa", self.limits.coxa)?;
         range("limits.femur", self.limits.femur)?;
         range("limits.tibia", self.limits.tibia)?;

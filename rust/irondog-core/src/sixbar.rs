@@ -45,7 +45,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Result, check_positive};
 use crate::robot::RobotConfig;
 
 use std::f64::consts::{FRAC_PI_2, PI, TAU};
@@ -112,17 +112,6 @@ pub struct SixBarConfig {
     pub branch_loop2: i32,
 }
 
-fn positive(field: &str, v: f64) -> Result<()> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(Error::InvalidValue {
-            field: field.to_string(),
-            message: format!("must be a finite length > 0 (m), got {v}"),
-        })
-    }
-}
-
 fn angle(field: &str, v: f64, max: f64) -> Result<()> {
     if v.is_finite() && v.abs() <= max {
         Ok(())
@@ -153,20 +142,20 @@ impl SixBarConfig {
     /// ordered within [0, π], branches ±1. Whether the linkage works over the range is checked by
     /// [`SixBar::new`], which also needs the femur and tibia lengths.
     pub fn validate(&self) -> Result<()> {
-        positive("sixbar.servo_arm", self.servo_arm)?;
-        positive("sixbar.long_rod", self.long_rod)?;
-        positive("sixbar.short_rod", self.short_rod)?;
-        positive("sixbar.linker_pb", self.linker_pb)?;
-        positive("sixbar.linker_pc", self.linker_pc)?;
+        check_positive("sixbar.servo_arm", self.servo_arm)?;
+        check_positive("sixbar.long_rod", self.long_rod)?;
+        check_positive("sixbar.short_rod", self.short_rod)?;
+        check_positive("sixbar.linker_pb", self.linker_pb)?;
+        check_positive("sixbar.linker_pc", self.linker_pc)?;
         angle("sixbar.linker_angle", self.linker_angle, PI)?;
-        positive("sixbar.pivot_along", self.pivot_along)?;
+        check_positive("sixbar.pivot_along", self.pivot_along)?;
         if !self.pivot_offset.is_finite() {
             return Err(Error::InvalidValue {
                 field: "sixbar.pivot_offset".to_string(),
                 message: format!("must be a finite offset (m), got {}", self.pivot_offset),
             });
         }
-        positive("sixbar.tibia_lever", self.tibia_lever)?;
+        check_positive("sixbar.tibia_lever", self.tibia_lever)?;
         angle("sixbar.tibia_lever_angle", self.tibia_lever_angle, PI)?;
         angle("sixbar.servo_zero", self.servo_zero, PI)?;
         let [lo, hi] = self.knee_range;
@@ -350,8 +339,8 @@ impl SixBar {
     pub fn new(config: &RobotConfig) -> Result<SixBar> {
         let cfg = config.sixbar.clone();
         cfg.validate()?;
-        positive("femur.length", config.femur.length)?;
-        positive("tibia.length", config.tibia.length)?;
+        check_positive("femur.length", config.femur.length)?;
+        check_positive("tibia.length", config.tibia.length)?;
         let mut bar = SixBar {
             p: [cfg.pivot_offset, -cfg.pivot_along],
             k: [0.0, -config.femur.length],

@@ -41,53 +41,27 @@ fn map2<'py>(
     Ok(out.into_pyarray(py))
 }
 
-#[pyfunction]
-fn knee_from_servo<'py>(
-    py: Python<'py>,
-    robot: &Robot,
-    femur: PyReadonlyArray1<'py, f64>,
-    servo: PyReadonlyArray1<'py, f64>,
-) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| {
-        robot.sixbar.knee_from_servo(f, s)
-    })
+/// A vectorized `(femur, x) -> f64` six-bar function named after its `SixBar` method.
+macro_rules! pair_fn {
+    ($name:ident, $arg:ident) => {
+        #[pyfunction]
+        fn $name<'py>(
+            py: Python<'py>,
+            robot: &Robot,
+            femur: PyReadonlyArray1<'py, f64>,
+            $arg: PyReadonlyArray1<'py, f64>,
+        ) -> Result<Bound<'py, PyArray1<f64>>> {
+            map2(py, femur, $arg, stringify!($arg), |f, x| {
+                robot.sixbar.$name(f, x)
+            })
+        }
+    };
 }
 
-#[pyfunction]
-fn servo_from_knee<'py>(
-    py: Python<'py>,
-    robot: &Robot,
-    femur: PyReadonlyArray1<'py, f64>,
-    knee: PyReadonlyArray1<'py, f64>,
-) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, knee, "knee", |f, k| {
-        robot.sixbar.servo_from_knee(f, k)
-    })
-}
-
-#[pyfunction]
-fn transmission_ratio<'py>(
-    py: Python<'py>,
-    robot: &Robot,
-    femur: PyReadonlyArray1<'py, f64>,
-    servo: PyReadonlyArray1<'py, f64>,
-) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| {
-        robot.sixbar.transmission_ratio(f, s)
-    })
-}
-
-#[pyfunction]
-fn knee_femur_partial<'py>(
-    py: Python<'py>,
-    robot: &Robot,
-    femur: PyReadonlyArray1<'py, f64>,
-    servo: PyReadonlyArray1<'py, f64>,
-) -> Result<Bound<'py, PyArray1<f64>>> {
-    map2(py, femur, servo, "servo", |f, s| {
-        robot.sixbar.knee_femur_partial(f, s)
-    })
-}
+pair_fn!(knee_from_servo, servo);
+pair_fn!(servo_from_knee, knee);
+pair_fn!(transmission_ratio, servo);
+pair_fn!(knee_femur_partial, servo);
 
 #[pyfunction]
 fn transmission_angles<'py>(
