@@ -53,3 +53,11 @@ def test_overrides_and_files(tmp_path: object) -> None:
     p.write_text("[femur]\nmass = 0.1\n", encoding="utf-8")
     assert make_robot(p).link_masses()[2] == 0.1
     assert "femur.length" in irondog.robot.valid_config_keys()
+
+
+def test_observation_layout_and_reward_terms_come_from_rust() -> None:
+    sizes = [size for _, size, _, _ in irondog.OBS_LAYOUT]
+    assert sum(sizes) == irondog._native.OBS_SIZE == 55
+    assert irondog.OBS_LAYOUT[0][0] == "imu_roll_pitch"
+    assert irondog.REWARD_TERMS[0] == "reward_tracking_lin_vel"
+    assert all(t.startswith(("reward_", "cost_")) for t in irondog.REWARD_TERMS)

@@ -21,6 +21,12 @@ JOINT_NAMES: tuple[str, ...] = tuple(_native.JOINT_NAMES)
 LEG_NAMES: tuple[str, ...] = tuple(_native.LEG_NAMES)
 """The legs in order: ``FR, FL, BR, BL``."""
 
+OBS_LAYOUT: tuple[tuple[str, int, str, str], ...] = tuple(_native.OBS_LAYOUT)
+"""The trot task's observation layout: (name, size, unit, meaning) per field, in order."""
+
+REWARD_TERMS: tuple[str, ...] = tuple(_native.REWARD_TERMS)
+"""The trot task's reward terms (``reward_*`` add, ``cost_*`` subtract), in order."""
+
 
 def urdf(path: str | os.PathLike[str] | None = None, config: ConfigArg = None) -> str:
     """The robot's URDF; also written to ``path`` if given.
@@ -38,6 +44,8 @@ def urdf(path: str | os.PathLike[str] | None = None, config: ConfigArg = None) -
 __all__ = [
     "JOINT_NAMES",
     "LEG_NAMES",
+    "OBS_LAYOUT",
+    "REWARD_TERMS",
     "ArgumentError",
     "ConfigError",
     "IronDogError",

@@ -12,6 +12,9 @@ __all__ = [
     "GAIT_PRESETS",
     "JOINT_NAMES",
     "LEG_NAMES",
+    "OBS_LAYOUT",
+    "OBS_SIZE",
+    "REWARD_TERMS",
     "Robot",
     "__version__",
     "bezier",
@@ -38,6 +41,9 @@ __version__: str
 JOINT_NAMES: list[str]
 LEG_NAMES: list[str]
 DEFAULT_CONFIG_TOML: str
+OBS_LAYOUT: list[tuple[str, int, str, str]]
+OBS_SIZE: int
+REWARD_TERMS: list[str]
 GAIT_PATTERNS: list[str]
 GAIT_PRESETS: list[str]
 

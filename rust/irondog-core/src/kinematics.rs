@@ -206,3 +206,49 @@ pub fn leg_jacobian(model: &RobotModel, leg: Leg, q: [f64; 3]) -> nalgebra::Matr
     let cols = [d_c, d_f, d_k].map(|d| mirror(leg, d));
     nalgebra::Matrix3::from_columns(&cols)
 }
+
+/// Leg IK that never fails, for use inside rollouts: the solution of [`leg_ik`] when the target
+/// is reachable, else the joint angles of the nearest point the leg can take (the target pulled
+/// out of the coxa-offset cylinder, moved along its ray from the femur pivot to the reach the
+/// knee's range allows, then the coxa and femur clamped to their limits). The flag says whether the target was clamped. A non-finite target gives the
+/// standing pose, clamped.
+pub fn leg_ik_clamped(model: &RobotModel, leg: Leg, p: Vector3<f64>) -> ([f64; 3], bool) {
+    if let Ok(q) = leg_ik(model, leg, p) {
+        return (q, false);
+    }
+    if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+        return (model.standing_q(leg), true);
+    }
+    let g = &model.config;
+    let (l1, l2, l3) = (g.legs.coxa_offset, g.femur.length, g.tibia.length);
+    let local = mirror(leg, p - model.hip(leg));
+    let (x, mut y, mut z) = (local.x, local.y, local.z);
+    let yz = (y * y + z * z).sqrt();
+    let yz_min = l1 * (1.0 + 1e-6) + 1e-9;
+    if yz < 1e-12 {
+        (y, z) = (0.0, -yz_min);
+    } else if yz < yz_min {
+        (y, z) = (y * yz_min / yz, z * yz_min / yz);
+    }
+    let zs = -(y * y + z * z - l1 * l1).max(0.0).sqrt();
+    let c = wrap(z.atan2(y) - zs.atan2(l1));
+    // The knee follows from the reach; clamp it to its range and move the point along its ray
+    // to the reach that knee gives, so that the foot keeps its direction from the femur pivot.
+    let r = x.hypot(zs);
+    let [klo, khi] = model.joint_limits(leg, 2);
+    let cos_k = ((r * r - l2 * l2 - l3 * l3) / (2.0 * l2 * l3)).clamp(-1.0, 1.0);
+    let k = cos_k.acos().clamp(klo, khi);
+    let rk = (l2 * l2 + l3 * l3 + 2.0 * l2 * l3 * k.cos()).sqrt();
+    let (x, zs) = if r < 1e-12 {
+        (0.0, -rk)
+    } else {
+        (x * rk / r, zs * rk / r)
+    };
+    let f = (-x).atan2(-zs) + (l3 * k.sin()).atan2(l2 + l3 * k.cos());
+    let mut q = [leg.side() * c, leg.side() * f, k];
+    for (j, v) in q.iter_mut().enumerate() {
+        let [lo, hi] = model.joint_limits(leg, j);
+        *v = v.clamp(lo, hi);
+    }
+    (q, true)
+}

@@ -8,6 +8,7 @@ pub mod kinematics;
 pub mod names;
 pub mod robot;
 pub mod sixbar;
+pub mod task;
 pub mod urdf;
 
 pub use error::{Error, Result};

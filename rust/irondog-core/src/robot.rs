@@ -111,6 +111,8 @@ pub struct RobotConfig {
     pub sixbar: crate::sixbar::SixBarConfig,
     /// The gait presets and command limits.
     pub gait: crate::gait::GaitConfig,
+    /// The trot task: control rate, commands, actions, termination and reward.
+    pub task: crate::task::TaskConfig,
 }
 
 fn range(field: &str, r: [f64; 2]) -> Result<()> {
@@ -230,6 +232,7 @@ impl RobotConfig {
             });
         }
         self.gait.validate()?;
+        self.task.validate()?;
         Ok(())
     }
 }

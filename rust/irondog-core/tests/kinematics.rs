@@ -246,3 +246,44 @@ fn body_ik_moves_the_joints() {
     let signs: Vec<f64> = Leg::ALL.iter().map(|l| q[l.index()][0].signum()).collect();
     assert!(signs.iter().all(|s| *s == signs[0]), "{q:?}");
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(3000))]
+
+    #[test]
+    fn clamped_ik_is_in_limits_and_exact_when_reachable(
+        li in 0usize..4, dx in -0.5..0.5f64, dy in -0.5..0.5f64, dz in -0.5..0.3f64,
+    ) {
+        let m = model();
+        let leg = Leg::ALL[li];
+        let p = m.hip(leg) + Vector3::new(dx, dy, dz);
+        let (q, clamped) = irondog_core::kinematics::leg_ik_clamped(&m, leg, p);
+        for (j, v) in q.iter().enumerate() {
+            let [lo, hi] = m.joint_limits(leg, j);
+            prop_assert!(v.is_finite() && *v >= lo && *v <= hi, "joint {j} = {v}");
+        }
+        match leg_ik(&m, leg, p) {
+            Ok(q2) => { prop_assert!(!clamped); prop_assert_eq!(q, q2); }
+            Err(_) => prop_assert!(clamped),
+        }
+    }
+}
+
+#[test]
+fn clamped_ik_of_a_slightly_far_target_lands_near_it() {
+    let m = model();
+    let leg = Leg::FL;
+    let feet = standing_feet(&m);
+    let hip = m.hip(leg);
+    // Straight down, 1 mm beyond full reach.
+    let reach = (0.29f64.powi(2) + 0.05f64.powi(2)).sqrt();
+    let p = hip + Vector3::new(0.0, 0.05, -(0.29 + 0.001));
+    let (q, clamped) = irondog_core::kinematics::leg_ik_clamped(&m, leg, p);
+    assert!(clamped);
+    let got = leg_fk(&m, leg, q);
+    assert!((got - p).norm() < 0.02, "{got:?} vs {p:?} (reach {reach})");
+    let (q, clamped) =
+        irondog_core::kinematics::leg_ik_clamped(&m, leg, Vector3::new(f64::NAN, 0.0, 0.0));
+    assert!(clamped);
+    assert!((leg_fk(&m, leg, q) - feet[leg.index()]).norm() < 1e-12);
+}

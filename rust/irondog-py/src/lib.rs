@@ -19,6 +19,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         "DEFAULT_CONFIG_TOML",
         irondog_core::robot::DEFAULT_CONFIG_TOML,
     )?;
+    let layout: Vec<(&str, usize, &str, &str)> = irondog_core::task::OBS_LAYOUT
+        .iter()
+        .map(|f| (f.name, f.size, f.unit, f.doc))
+        .collect();
+    m.add("OBS_LAYOUT", layout)?;
+    m.add("OBS_SIZE", irondog_core::task::OBS_SIZE)?;
+    m.add("REWARD_TERMS", irondog_core::task::REWARD_TERMS.to_vec())?;
     robot::register(m)?;
     kinematics::register(m)?;
     gait::register(m)?;

@@ -1,0 +1,257 @@
+//! The trot task's settings (the `[task]` table) and its observation and reward layouts: the
+//! single definition of what an observation holds and which reward terms exist, exported to
+//! Python. The physics crate computes them; this module only describes them.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, check_positive, check_value};
+
+/// One field of the observation vector.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ObsField {
+    /// The field's name.
+    pub name: &'static str,
+    /// How many consecutive floats it takes.
+    pub size: usize,
+    /// Its unit.
+    pub unit: &'static str,
+    /// What it is.
+    pub doc: &'static str,
+}
+
+/// The observation layout, in order. Per-joint fields follow `JOINT_NAMES`, per-leg fields
+/// `LEG_NAMES`.
+pub const OBS_LAYOUT: [ObsField; 8] = [
+    ObsField {
+        name: "imu_roll_pitch",
+        size: 2,
+        unit: "rad",
+        doc: "IMU roll and pitch (noisy, biased)",
+    },
+    ObsField {
+        name: "imu_gyro",
+        size: 3,
+        unit: "rad/s",
+        doc: "IMU angular velocity, trunk frame (noisy, biased)",
+    },
+    ObsField {
+        name: "imu_accel",
+        size: 3,
+        unit: "m/s²",
+        doc: "IMU specific force, trunk frame (reads +9.81 on z at rest; noisy, biased)",
+    },
+    ObsField {
+        name: "servo_angle",
+        size: 12,
+        unit: "rad",
+        doc: "servo encoder angles (the tibia servo's shaft, not the knee)",
+    },
+    ObsField {
+        name: "servo_velocity",
+        size: 12,
+        unit: "rad/s",
+        doc: "servo encoder velocities",
+    },
+    ObsField {
+        name: "prev_action",
+        size: 12,
+        unit: "1",
+        doc: "the previous action, in [-1, 1]",
+    },
+    ObsField {
+        name: "gait_phase",
+        size: 8,
+        unit: "1",
+        doc: "sin and cos of each leg's gait phase (leg order, sin then cos)",
+    },
+    ObsField {
+        name: "command",
+        size: 3,
+        unit: "m/s, m/s, rad/s",
+        doc: "the commanded vx, vy and yaw rate",
+    },
+];
+
+/// The observation's length.
+pub const OBS_SIZE: usize = {
+    let mut n = 0;
+    let mut i = 0;
+    while i < OBS_LAYOUT.len() {
+        n += OBS_LAYOUT[i].size;
+        i += 1;
+    }
+    n
+};
+
+/// The offset of a field in the observation vector.
+pub fn obs_offset(name: &str) -> Option<usize> {
+    let mut off = 0;
+    for f in OBS_LAYOUT {
+        if f.name == name {
+            return Some(off);
+        }
+        off += f.size;
+    }
+    None
+}
+
+/// The reward terms, in order: `reward_*` add, `cost_*` subtract (their scales are negative).
+/// Each is logged as `info["reward/<term>"]`; the reward is their sum.
+pub const REWARD_TERMS: [&str; 8] = [
+    "reward_tracking_lin_vel",
+    "reward_tracking_yaw_rate",
+    "cost_orientation",
+    "cost_height",
+    "cost_energy",
+    "cost_action_rate",
+    "cost_foot_slip",
+    "reward_alive",
+];
+
+/// The weight of each reward term (the `[task.reward.scales]` table). A term's contribution per
+/// control step is `scale · value`, with the values below; costs have negative scales.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardScales {
+    /// exp(−|v_xy,cmd − v_xy|² / σ²) (1). Default 1.0.
+    pub tracking_lin_vel: f64,
+    /// exp(−(ω_cmd − ω_z)² / σ_ω²) (1). Default 0.5.
+    pub tracking_yaw_rate: f64,
+    /// roll² + pitch² (rad²). Default −1.0.
+    pub orientation: f64,
+    /// (trunk height − standing height)² (m²). Default −50.0.
+    pub height: f64,
+    /// Σ|τ·ω| over the 12 servos (W). Default −1e-3.
+    pub energy: f64,
+    /// |a − a_prev|² over the 12 action components (1). Default −0.01.
+    pub action_rate: f64,
+    /// Σ over feet in contact of |v_foot,xy|² ((m/s)²). Default −1.0.
+    pub foot_slip: f64,
+    /// 1 per control step while not terminated (1). Default 0.2.
+    pub alive: f64,
+}
+
+impl RewardScales {
+    /// The scales in [`REWARD_TERMS`] order.
+    pub fn as_array(&self) -> [f64; 8] {
+        [
+            self.tracking_lin_vel,
+            self.tracking_yaw_rate,
+            self.orientation,
+            self.height,
+            self.energy,
+            self.action_rate,
+            self.foot_slip,
+            self.alive,
+        ]
+    }
+}
+
+/// The reward settings (the `[task.reward]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Width σ of the linear-velocity tracking kernel (m/s). Default 0.1.
+    pub tracking_sigma: f64,
+    /// Width σ_ω of the yaw-rate tracking kernel (rad/s). Default 0.3.
+    pub yaw_tracking_sigma: f64,
+    /// The term weights.
+    pub scales: RewardScales,
+}
+
+/// The command ranges sampled per episode (the `[task.commands]` table), uniform in each range.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandConfig {
+    /// Forward speed range [min, max] (m/s). Default [0.1, 0.1]: the baseline's walking speed.
+    pub vx: [f64; 2],
+    /// Lateral speed range [min, max] (m/s). Default [0, 0].
+    pub vy: [f64; 2],
+    /// Yaw rate range [min, max] (rad/s). Default [0, 0].
+    pub yaw_rate: [f64; 2],
+}
+
+/// How actions map to targets (the `[task.action]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionConfig {
+    /// `residual_foot`: an action of ±1 moves a foot target by this much along each trunk axis
+    /// (m). Default 0.03.
+    pub foot_scale: f64,
+    /// `residual_joint`: an action of ±1 moves a joint target by this much (rad). Default 0.3.
+    pub joint_scale: f64,
+}
+
+/// When an episode ends (the `[task.termination]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerminationConfig {
+    /// A fall: the trunk centre below this height above the ground (m). Default 0.10.
+    pub min_height: f64,
+    /// A fall: |roll| or |pitch| above this (rad). Default 1.0472 (60°).
+    pub max_tilt: f64,
+}
+
+/// The trot task (the `[task]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Control step (s): 50 Hz, the paper's 20 ms sensor period. Default 0.02.
+    pub control_dt: f64,
+    /// Episode length limit in control steps (truncation). Default 1000 (20 s).
+    pub max_episode_steps: u32,
+    /// Commands.
+    pub commands: CommandConfig,
+    /// Action scaling.
+    pub action: ActionConfig,
+    /// Termination.
+    pub termination: TerminationConfig,
+    /// Reward.
+    pub reward: RewardConfig,
+}
+
+fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
+    check_value(
+        field,
+        r[0],
+        r[1].is_finite() && r[0] <= r[1],
+        "[min, max] with min <= max",
+    )
+}
+
+impl TaskConfig {
+    /// Check every value.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("task.control_dt", self.control_dt)?;
+        check_value(
+            "task.max_episode_steps",
+            f64::from(self.max_episode_steps),
+            self.max_episode_steps >= 1,
+            "at least 1",
+        )?;
+        ordered("task.commands.vx", self.commands.vx)?;
+        ordered("task.commands.vy", self.commands.vy)?;
+        ordered("task.commands.yaw_rate", self.commands.yaw_rate)?;
+        check_positive("task.action.foot_scale", self.action.foot_scale)?;
+        check_positive("task.action.joint_scale", self.action.joint_scale)?;
+        check_positive("task.termination.min_height", self.termination.min_height)?;
+        check_positive("task.termination.max_tilt", self.termination.max_tilt)?;
+        check_positive("task.reward.tracking_sigma", self.reward.tracking_sigma)?;
+        check_positive(
+            "task.reward.yaw_tracking_sigma",
+            self.reward.yaw_tracking_sigma,
+        )?;
+        for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
+            let key = name
+                .trim_start_matches("reward_")
+                .trim_start_matches("cost_");
+            check_value(
+                &format!("task.reward.scales.{key}"),
+                v,
+                true,
+                "a finite number",
+            )?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,54 @@
+//! The task's observation layout, reward terms and config validation.
+
+use irondog_core::task::{OBS_LAYOUT, OBS_SIZE, REWARD_TERMS, obs_offset};
+use irondog_core::{Error, RobotConfig};
+
+#[test]
+fn observation_layout() {
+    assert_eq!(OBS_SIZE, 2 + 3 + 3 + 12 + 12 + 12 + 8 + 3);
+    assert_eq!(obs_offset("imu_roll_pitch"), Some(0));
+    assert_eq!(obs_offset("servo_angle"), Some(8));
+    assert_eq!(obs_offset("command"), Some(OBS_SIZE - 3));
+    assert_eq!(obs_offset("nope"), None);
+    let mut names: Vec<&str> = OBS_LAYOUT.iter().map(|f| f.name).collect();
+    names.sort_unstable();
+    names.dedup();
+    assert_eq!(names.len(), OBS_LAYOUT.len());
+}
+
+#[test]
+fn reward_terms_match_their_scales() {
+    let c = RobotConfig::iron_dog_mini();
+    let scales = c.task.reward.scales.as_array();
+    for (term, s) in REWARD_TERMS.iter().zip(scales) {
+        assert!(term.starts_with("reward_") || term.starts_with("cost_"));
+        if term.starts_with("cost_") {
+            assert!(s <= 0.0, "{term} has a positive scale {s}");
+        } else {
+            assert!(s >= 0.0, "{term} has a negative scale {s}");
+        }
+    }
+}
+
+#[test]
+fn task_overrides_and_errors_name_the_field() {
+    let o = |k: &str, v: f64| vec![(k.to_string(), toml::Value::Float(v))];
+    let c =
+        RobotConfig::with_overrides(None, &o("task.reward.scales.energy", -2e-3)).expect("valid");
+    assert_eq!(c.task.reward.scales.energy, -2e-3);
+    for key in [
+        "task.control_dt",
+        "task.termination.min_height",
+        "task.action.foot_scale",
+    ] {
+        match RobotConfig::with_overrides(None, &o(key, 0.0)) {
+            Err(Error::InvalidValue { field, .. }) => assert_eq!(field, key),
+            other => panic!("{key}: expected InvalidValue, got {other:?}"),
+        }
+    }
+    let v = toml::Value::Array(vec![toml::Value::Float(0.2), toml::Value::Float(0.1)]);
+    match RobotConfig::with_overrides(None, &[("task.commands.vx".to_string(), v)]) {
+        Err(Error::InvalidValue { field, .. }) => assert_eq!(field, "task.commands.vx"),
+        other => panic!("expected InvalidValue, got {other:?}"),
+    }
+}
