@@ -62,7 +62,7 @@ pub const OBS_LAYOUT: [ObsField; 8] = [
         name: "gait_phase",
         size: 8,
         unit: "1",
-        doc: "sin and cos of each leg's gait phase (leg order, sin then cos)",
+        doc: "each leg's gait phase as (sin, cos) pairs, leg order",
     },
     ObsField {
         name: "command",
@@ -192,6 +192,30 @@ pub struct TerminationConfig {
     pub max_tilt: f64,
 }
 
+/// The IMU (an MPU6050) and servo-encoder models (the `[task.sensors]` table). Each channel has
+/// white noise (a normal draw per control step) and a bias drawn once per episode, uniform in
+/// ± the stated bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Roll/pitch noise, standard deviation (rad). Default 0.0035 (0.2°).
+    pub roll_pitch_noise: f64,
+    /// Roll/pitch bias bound (rad). Default 0.0209 (1.2°, the paper's standing reading, Fig. 22).
+    pub roll_pitch_bias: f64,
+    /// Gyro noise, standard deviation (rad/s). Default 0.01.
+    pub gyro_noise: f64,
+    /// Gyro bias bound (rad/s). Default 0.01.
+    pub gyro_bias: f64,
+    /// Accelerometer noise, standard deviation (m/s²). Default 0.05.
+    pub accel_noise: f64,
+    /// Accelerometer bias bound (m/s²). Default 0.1.
+    pub accel_bias: f64,
+    /// Servo encoder angle noise, standard deviation (rad). Default 0.002.
+    pub encoder_noise: f64,
+    /// Servo encoder speed noise, standard deviation (rad/s). Default 0.05.
+    pub encoder_velocity_noise: f64,
+}
+
 /// The trot task (the `[task]` table).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -208,6 +232,8 @@ pub struct TaskConfig {
     pub termination: TerminationConfig,
     /// Reward.
     pub reward: RewardConfig,
+    /// Sensor noise and bias.
+    pub sensors: SensorConfig,
 }
 
 fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
@@ -241,6 +267,24 @@ impl TaskConfig {
             "task.reward.yaw_tracking_sigma",
             self.reward.yaw_tracking_sigma,
         )?;
+        let sn = &self.sensors;
+        for (key, v) in [
+            ("roll_pitch_noise", sn.roll_pitch_noise),
+            ("roll_pitch_bias", sn.roll_pitch_bias),
+            ("gyro_noise", sn.gyro_noise),
+            ("gyro_bias", sn.gyro_bias),
+            ("accel_noise", sn.accel_noise),
+            ("accel_bias", sn.accel_bias),
+            ("encoder_noise", sn.encoder_noise),
+            ("encoder_velocity_noise", sn.encoder_velocity_noise),
+        ] {
+            check_value(
+                &format!("task.sensors.{key}"),
+                v,
+                v >= 0.0,
+                "a finite number >= 0",
+            )?;
+        }
         for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
             let key = name
                 .trim_start_matches("reward_")
