@@ -216,6 +216,30 @@ pub struct SensorConfig {
     pub encoder_velocity_noise: f64,
 }
 
+/// The terrains' shapes (the `[task.terrain]` table). Which terrain an env uses is its
+/// `terrain` argument (`flat`, `rough`, `slope` or `tilt`); these are their dimensions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainConfig {
+    /// `rough`: the largest height of the seeded heightfield above or below zero (m). Default
+    /// 0.02; at most 0.05.
+    pub rough_amplitude: f64,
+    /// `rough`: the spacing of the random control heights (m); the surface between them is
+    /// smooth (bicubic). Default 0.15.
+    pub rough_wavelength: f64,
+    /// `rough`: the heightfield's cell size (m). Default 0.03.
+    pub rough_cell: f64,
+    /// `rough`: the side of the square heightfield, centred on the start (m). Default 8.0.
+    pub rough_size: f64,
+    /// `slope`: the ground's incline about the y axis, uphill along +x (rad). Default 0.0873 (5°).
+    pub slope_angle: f64,
+    /// `tilt`: the platform's largest roll and pitch (rad). Default 0.2618 (15°, the balance
+    /// scenario of Figs. 19–20).
+    pub tilt_amplitude: f64,
+    /// `tilt`: the period of the roll and pitch schedule (s). Default 8.0.
+    pub tilt_period: f64,
+}
+
 /// The trot task (the `[task]` table).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -234,6 +258,8 @@ pub struct TaskConfig {
     pub reward: RewardConfig,
     /// Sensor noise and bias.
     pub sensors: SensorConfig,
+    /// Terrain dimensions.
+    pub terrain: TerrainConfig,
 }
 
 fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
@@ -285,6 +311,34 @@ impl TaskConfig {
                 "a finite number >= 0",
             )?;
         }
+        let t = &self.terrain;
+        check_value(
+            "task.terrain.rough_amplitude",
+            t.rough_amplitude,
+            (0.0..=0.05).contains(&t.rough_amplitude),
+            "a number in [0, 0.05] (m)",
+        )?;
+        check_positive("task.terrain.rough_wavelength", t.rough_wavelength)?;
+        check_positive("task.terrain.rough_cell", t.rough_cell)?;
+        check_value(
+            "task.terrain.rough_size",
+            t.rough_size,
+            t.rough_size >= 4.0 * t.rough_wavelength && t.rough_size / t.rough_cell <= 2048.0,
+            "at least 4 wavelengths and at most 2048 cells across (m)",
+        )?;
+        check_value(
+            "task.terrain.slope_angle",
+            t.slope_angle,
+            t.slope_angle.abs() < 0.5,
+            "a number in (-0.5, 0.5) (rad)",
+        )?;
+        check_value(
+            "task.terrain.tilt_amplitude",
+            t.tilt_amplitude,
+            (0.0..0.5).contains(&t.tilt_amplitude),
+            "a number in [0, 0.5) (rad)",
+        )?;
+        check_positive("task.terrain.tilt_period", t.tilt_period)?;
         for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
             let key = name
                 .trim_start_matches("reward_")
