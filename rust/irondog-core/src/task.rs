@@ -240,6 +240,29 @@ pub struct TerrainConfig {
     pub tilt_period: f64,
 }
 
+/// Per-episode domain randomization (the `[task.randomization]` table), seeded per env. The
+/// defaults switch every item off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomizationConfig {
+    /// Ground friction coefficient range [min, max] (1). Default [1.0, 1.0].
+    pub friction: [f64; 2],
+    /// Each link's mass is scaled by 1 + u, u uniform in ± this (fraction). Default 0.
+    pub link_mass: f64,
+    /// A trunk payload uniform in [0, this] (kg). Default 0.
+    pub payload: f64,
+    /// Each servo's stall torque is scaled by 1 + u, u uniform in ± this (fraction). Default 0.
+    pub servo_strength: f64,
+    /// Command latency range [min, max] in control steps. Default [1, 1].
+    pub latency: [u32; 2],
+    /// Pushes: the expected number per second (1/s), at uniformly random control steps.
+    /// Default 0.
+    pub push_rate: f64,
+    /// Pushes: the largest horizontal trunk velocity kick, uniform in magnitude and direction
+    /// (m/s). Default 0.3.
+    pub push_velocity: f64,
+}
+
 /// The trot task (the `[task]` table).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -260,6 +283,8 @@ pub struct TaskConfig {
     pub sensors: SensorConfig,
     /// Terrain dimensions.
     pub terrain: TerrainConfig,
+    /// Domain randomization.
+    pub randomization: RandomizationConfig,
 }
 
 fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
@@ -339,6 +364,33 @@ impl TaskConfig {
             "a number in [0, 0.5) (rad)",
         )?;
         check_positive("task.terrain.tilt_period", t.tilt_period)?;
+        let r = &self.randomization;
+        check_value(
+            "task.randomization.friction",
+            r.friction[0],
+            r.friction[0] > 0.0 && r.friction[1].is_finite() && r.friction[0] <= r.friction[1],
+            "[min, max] with 0 < min <= max",
+        )?;
+        for (key, v, hi) in [
+            ("link_mass", r.link_mass, 0.9),
+            ("servo_strength", r.servo_strength, 0.9),
+            ("payload", r.payload, 20.0),
+            ("push_rate", r.push_rate, 10.0),
+            ("push_velocity", r.push_velocity, 5.0),
+        ] {
+            check_value(
+                &format!("task.randomization.{key}"),
+                v,
+                (0.0..=hi).contains(&v),
+                &format!("a number in [0, {hi}]"),
+            )?;
+        }
+        check_value(
+            "task.randomization.latency",
+            f64::from(r.latency[0]),
+            r.latency[0] <= r.latency[1] && r.latency[1] <= 10,
+            "[min, max] control steps with min <= max <= 10",
+        )?;
         for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
             let key = name
                 .trim_start_matches("reward_")
