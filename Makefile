@@ -34,8 +34,8 @@ plots: build
 lint: build
 	cargo fmt --all --check
 	cargo clippy --workspace --all-targets -- -D warnings
-	ruff check python scripts tests
-	ruff format --check python scripts tests
+	ruff check python scripts tests train
+	ruff format --check python scripts tests train
 	mypy
 	$(PY) -m mypy.stubtest irondog._native --allowlist stubtest-allowlist.txt
 
