@@ -1,3 +1,16 @@
-//! Physics of Iron Dog Mini. This crate is reserved for the rapier3d worlds, servo actuators,
-//! sensors, terrain, tasks and `BatchSim`; it holds no code yet and exports nothing.
+//! Physics of Iron Dog Mini: one rapier3d world per robot ([`world`]), the servo model
+//! ([`servo`]) acting through the six-bar, and the crate's error type ([`error`]).
 #![warn(missing_docs)]
+
+pub mod error;
+pub mod randomize;
+pub mod rng;
+pub mod sensors;
+pub mod servo;
+pub mod task;
+pub mod terrain;
+pub mod world;
+
+pub use error::{Error, Result};
+pub use servo::{ServoBank, ServoParams};
+pub use world::{Formulation, RobotWorld, WorldParams};

@@ -1,0 +1,274 @@
+//! The trot task's maths on one robot's state: actions to joint targets in the three action
+//! modes, the observation vector, the reward terms, termination and command sampling. No physics
+//! here: the world supplies a [`TaskState`]; the layout and settings are `irondog_core::task`.
+
+use irondog_core::RobotModel;
+use irondog_core::gait::{Command, Gait, Pattern};
+use irondog_core::kinematics::leg_ik_clamped;
+use irondog_core::names::Leg;
+use irondog_core::task::{ActionConfig, CommandConfig, OBS_SIZE, TaskConfig};
+use nalgebra::{UnitQuaternion, Vector3};
+
+use crate::error::{Error, Result};
+use crate::rng::Rng;
+
+/// How an action (12 numbers in [−1, 1]) becomes joint targets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ActionMode {
+    /// Foot offsets (m, ± `task.action.foot_scale`, trunk axes x, y, z per leg) added to the
+    /// Bezier trot's foot targets before IK. Zero is the baseline trot.
+    ResidualFoot,
+    /// Joint offsets (rad, ± `task.action.joint_scale`) added to the baseline trot's joint
+    /// targets. Zero is the baseline trot.
+    ResidualJoint,
+    /// Absolute joint targets: −1 and +1 are each joint's limits.
+    Joint,
+}
+
+impl ActionMode {
+    /// The mode names, as the environments accept them.
+    pub const NAMES: [&'static str; 3] = ["residual_foot", "residual_joint", "joint"];
+
+    /// The mode of a name.
+    pub fn from_name(name: &str) -> Result<ActionMode> {
+        match name {
+            "residual_foot" => Ok(ActionMode::ResidualFoot),
+            "residual_joint" => Ok(ActionMode::ResidualJoint),
+            "joint" => Ok(ActionMode::Joint),
+            _ => Err(Error::InvalidParameter {
+                name: "action_mode".to_string(),
+                message: format!("expected one of {:?}, got {name:?}", Self::NAMES),
+            }),
+        }
+    }
+}
+
+/// What the task needs to know of one robot's physical state.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TaskState {
+    /// Trunk centre in the world (m).
+    pub trunk_position: Vector3<f64>,
+    /// Trunk orientation.
+    pub trunk_rotation: UnitQuaternion<f64>,
+    /// Trunk linear velocity, world frame (m/s).
+    pub trunk_linvel: Vector3<f64>,
+    /// Trunk angular velocity, world frame (rad/s).
+    pub trunk_angvel: Vector3<f64>,
+    /// Servo shaft torques (N·m), `JOINT_NAMES` order.
+    pub servo_torque: [f64; 12],
+    /// Servo shaft speeds (rad/s), `JOINT_NAMES` order.
+    pub servo_velocity: [f64; 12],
+    /// Which feet touch the ground, leg order.
+    pub foot_contact: [bool; 4],
+    /// Foot point velocities, world frame (m/s), leg order.
+    pub foot_velocity: [Vector3<f64>; 4],
+    /// The ground height under the trunk centre (m).
+    pub ground_height: f64,
+}
+
+/// Roll, pitch and yaw (rad) of an orientation, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`.
+pub fn roll_pitch_yaw(q: &UnitQuaternion<f64>) -> [f64; 3] {
+    let (r, p, y) = q.euler_angles();
+    [r, p, y]
+}
+
+/// The baseline trot's joint targets at time `t` (s): the gait's foot targets through the
+/// clamped IK. Also returns how many legs had to be clamped.
+pub fn baseline_targets(
+    model: &RobotModel,
+    gait: &Gait,
+    pattern: Pattern,
+    cmd: &Command,
+    t: f64,
+) -> Result<([f64; 12], u32)> {
+    let feet = gait.foot_targets(t, pattern, cmd)?;
+    let mut q = [0.0; 12];
+    let mut clamped = 0;
+    for leg in Leg::ALL {
+        let (ql, c) = leg_ik_clamped(model, leg, feet[leg.index()]);
+        q[3 * leg.index()..3 * leg.index() + 3].copy_from_slice(&ql);
+        clamped += u32::from(c);
+    }
+    Ok((q, clamped))
+}
+
+/// Joint targets (rad, `JOINT_NAMES` order) for an action in `mode` at gait time `t` (s), and
+/// the number of legs whose targets were clamped to the workspace or the joint limits. The
+/// action is clipped to [−1, 1]; a non-finite action is an error.
+#[allow(clippy::too_many_arguments)]
+pub fn joint_targets(
+    model: &RobotModel,
+    gait: &Gait,
+    pattern: Pattern,
+    cmd: &Command,
+    t: f64,
+    mode: ActionMode,
+    action: &[f64; 12],
+    cfg: &ActionConfig,
+) -> Result<([f64; 12], u32)> {
+    if let Some(i) = action.iter().position(|a| !a.is_finite()) {
+        return Err(Error::InvalidParameter {
+            name: format!("action[{i}]"),
+            message: format!("expected a finite number, got {}", action[i]),
+        });
+    }
+    let a = action.map(|v| v.clamp(-1.0, 1.0));
+    match mode {
+        ActionMode::ResidualFoot => {
+            let feet = gait.foot_targets(t, pattern, cmd)?;
+            let mut q = [0.0; 12];
+            let mut clamped = 0;
+            for leg in Leg::ALL {
+                let i = 3 * leg.index();
+                let p = feet[leg.index()] + cfg.foot_scale * Vector3::new(a[i], a[i + 1], a[i + 2]);
+                let (ql, c) = leg_ik_clamped(model, leg, p);
+                q[i..i + 3].copy_from_slice(&ql);
+                clamped += u32::from(c);
+            }
+            Ok((q, clamped))
+        }
+        ActionMode::ResidualJoint => {
+            let (mut q, mut clamped) = baseline_targets(model, gait, pattern, cmd, t)?;
+            for leg in Leg::ALL {
+                let mut hit = false;
+                for j in 0..3 {
+                    let i = 3 * leg.index() + j;
+                    let [lo, hi] = model.joint_limits(leg, j);
+                    let v = q[i] + cfg.joint_scale * a[i];
+                    q[i] = v.clamp(lo, hi);
+                    hit |= q[i] != v;
+                }
+                clamped += u32::from(hit);
+            }
+            Ok((q, clamped))
+        }
+        ActionMode::Joint => {
+            let mut q = [0.0; 12];
+            for leg in Leg::ALL {
+                for j in 0..3 {
+                    let i = 3 * leg.index() + j;
+                    let [lo, hi] = model.joint_limits(leg, j);
+                    q[i] = lo + 0.5 * (a[i] + 1.0) * (hi - lo);
+                }
+            }
+            Ok((q, 0))
+        }
+    }
+}
+
+/// The reward terms of one control step, weighted, in `REWARD_TERMS` order; the reward is their
+/// sum. `standing_height` is the trunk height of the standing pose above the ground (m).
+pub fn reward_terms(
+    cfg: &TaskConfig,
+    s: &TaskState,
+    cmd: &Command,
+    action: &[f64; 12],
+    prev_action: &[f64; 12],
+    standing_height: f64,
+) -> [f64; 8] {
+    let r = &cfg.reward;
+    let [roll, pitch, yaw] = roll_pitch_yaw(&s.trunk_rotation);
+    // Velocity in the heading frame (yaw removed), as the command is given.
+    let (sy, cy) = yaw.sin_cos();
+    let v = s.trunk_linvel;
+    let (vx, vy) = (cy * v.x + sy * v.y, -sy * v.x + cy * v.y);
+    let lin_err = (cmd.vx - vx).powi(2) + (cmd.vy - vy).powi(2);
+    let yaw_err = (cmd.yaw_rate - s.trunk_angvel.z).powi(2);
+    let height = s.trunk_position.z - s.ground_height - standing_height;
+    let energy: f64 = s
+        .servo_torque
+        .iter()
+        .zip(&s.servo_velocity)
+        .map(|(t, w)| (t * w).abs())
+        .sum();
+    let rate: f64 = action
+        .iter()
+        .zip(prev_action)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum();
+    let slip: f64 = (0..4)
+        .filter(|&l| s.foot_contact[l])
+        .map(|l| s.foot_velocity[l].x.powi(2) + s.foot_velocity[l].y.powi(2))
+        .sum();
+    let values = [
+        (-lin_err / (r.tracking_sigma * r.tracking_sigma)).exp(),
+        (-yaw_err / (r.yaw_tracking_sigma * r.yaw_tracking_sigma)).exp(),
+        roll * roll + pitch * pitch,
+        height * height,
+        energy,
+        rate,
+        slip,
+        1.0,
+    ];
+    let scales = r.scales.as_array();
+    std::array::from_fn(|i| scales[i] * values[i])
+}
+
+/// Whether the robot has fallen: trunk below `min_height` above the ground, or |roll| or
+/// |pitch| above `max_tilt`.
+pub fn fallen(cfg: &TaskConfig, s: &TaskState) -> bool {
+    let [roll, pitch, _] = roll_pitch_yaw(&s.trunk_rotation);
+    let t = &cfg.termination;
+    s.trunk_position.z - s.ground_height < t.min_height
+        || roll.abs() > t.max_tilt
+        || pitch.abs() > t.max_tilt
+}
+
+/// A command drawn uniformly from the configured ranges.
+pub fn sample_command(cfg: &CommandConfig, rng: &mut Rng) -> Command {
+    Command::new(
+        rng.range(cfg.vx[0], cfg.vx[1]),
+        rng.range(cfg.vy[0], cfg.vy[1]),
+        rng.range(cfg.yaw_rate[0], cfg.yaw_rate[1]),
+    )
+}
+
+/// The sensor readings that go into an observation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Readings {
+    /// IMU roll and pitch (rad).
+    pub roll_pitch: [f64; 2],
+    /// IMU angular velocity, trunk frame (rad/s).
+    pub gyro: [f64; 3],
+    /// IMU specific force, trunk frame (m/s²).
+    pub accel: [f64; 3],
+    /// Servo encoder angles (rad).
+    pub servo_angle: [f64; 12],
+    /// Servo encoder speeds (rad/s).
+    pub servo_velocity: [f64; 12],
+}
+
+/// Write one observation (`OBS_LAYOUT` order) into `out` (`OBS_SIZE` floats).
+pub fn write_observation(
+    out: &mut [f32],
+    r: &Readings,
+    prev_action: &[f64; 12],
+    phase: &[f64; 4],
+    cmd: &Command,
+) -> Result<()> {
+    if out.len() != OBS_SIZE {
+        return Err(Error::InvalidParameter {
+            name: "observation buffer".to_string(),
+            message: format!("expected {OBS_SIZE} floats, got {}", out.len()),
+        });
+    }
+    let mut i = 0;
+    let mut put = |v: f64| {
+        out[i] = v as f32;
+        i += 1;
+    };
+    r.roll_pitch.iter().for_each(|v| put(*v));
+    r.gyro.iter().for_each(|v| put(*v));
+    r.accel.iter().for_each(|v| put(*v));
+    r.servo_angle.iter().for_each(|v| put(*v));
+    r.servo_velocity.iter().for_each(|v| put(*v));
+    prev_action.iter().for_each(|v| put(*v));
+    for p in phase {
+        put((std::f64::consts::TAU * p).sin());
+        put((std::f64::consts::TAU * p).cos());
+    }
+    put(cmd.vx);
+    put(cmd.vy);
+    put(cmd.yaw_rate);
+    Ok(())
+}

@@ -1,0 +1,960 @@
+//! One rapier3d world per robot: the trunk and four legs (coxa, femur, tibia) with the robot
+//! model's masses and inertias, foot spheres and femur/tibia boxes against a halfspace ground, and
+//! the servos acting through the six-bar, with the torques computed here every physics step.
+//!
+//! # Frames
+//! World z is up, gravity −z, the ground is the plane z = 0. Each link's body frame is its URDF
+//! link frame: the coxa frame at the hip, the femur frame at (0, side·L1, 0) of the coxa, the tibia
+//! frame at (0, 0, −L2) of the femur; at q = 0 every link frame is parallel to the trunk's. The
+//! joint axes (in the parent frame) are coxa +x, femur (0, side, 0), tibia (0, −1, 0), so a
+//! joint's rapier angle is the Table 5 / `JOINT_NAMES` angle q itself.
+//!
+//! # Formulations and dt, by measurement
+//! See [`Formulation`]; `tests/ladder.rs` (standing) and `tests/trot_replay.rs` (the open-loop
+//! trot) measure them. On rapier 0.36.1, 1 solver iteration, kp = 100 N·m/rad, kd = 0.5
+//! N·m·s/rad, an armature of 2·10⁻³ kg·m² per servo; "stands" is 5 s after a 0.5 s landing
+//! (release, on a loaded 2-core machine, so ±10%):
+//!
+//! | formulation | dt | PGS | µs/step | ms per sim s | stands 5 s | trot 5 s |
+//! |---|---|---|---|---|---|---|
+//! | Multibody | 2 ms | 1–8 | 53–68 | 26–34 | yes | no fall |
+//! | Multibody | 4 ms | 1–8 | 51–54 | 13 | yes | no fall |
+//! | **Multibody** | **5 ms** | **1–8** | **51–57** | **10–11** | **yes** | **no fall** |
+//! | Multibody | 6.7, 10 ms | 1–8 | 55–80 | 7–8 | no (servo loop unstable) | – |
+//! | Split | 2 / 4 ms | 8 | 44 | 22 / 11 | yes | – |
+//! | Split | 5 ms | 1–8 | 35–42 | 7–8 | no (coxa servo loop) | – |
+//! | Split at a 0.05 kg hip body welded to the trunk (all joints multibody DoFs; tried, removed) | 2–5 ms | 1–8 | 42–63 | 10–27 | no (drift 3–15 mm) | – |
+//! | Impulse | 2 ms | 4–8 | 16–20 | 8–10 | yes | no fall |
+//! | Impulse | 4–5 ms | 1–8 | 16–33 | 4–7 | no | falls (PGS < 8) |
+//!
+//! The default is the multibody at 5 ms with 4 internal PGS iterations: the fastest per
+//! simulated second among the formulations that keep the servo physics honest. Impulse joints at
+//! 2 ms are cheaper per simulated second (8 ms) but cannot carry an armature on a joint: it has to
+//! be baked into link inertias, which puts 4 × 2·10⁻³ kg·m² of spurious roll inertia on the trunk
+//! (its own is 1.8·10⁻³). About 70% of a multibody step is rapier's multibody maths
+//! (`quadform`, `update_mass_matrix`, LU); our servo and six-bar code is about 3%.
+//! The 5 ms limit is the explicit servo damping: kd·dt/J_eff approaches 2 above it. Split
+//! fails earlier because its coxa armature is baked into the coxa link, so the coxa's motion
+//! relative to the light trunk (roll inertia 1.8·10⁻³ kg·m²) has an effective inertia below J.
+//!
+//! # Actuation (the six-bar and virtual work)
+//! The coxa and femur servos turn their joints directly: servo angle = joint angle, and the servo
+//! torque is the joint torque. The tibia servo sits on the coxa, coaxial with the femur joint, and
+//! turns the knee through the Watt six-bar. In the six-bar's left-leg convention (femur angle
+//! f = side·q_femur, knee k = q_tibia) every pivot but the hip rides on the femur, so the knee is a
+//! function of σ = s + f only, k = g(σ), and the servo shaft angle relative to the coxa is
+//! ```text
+//! s(f, k) = g⁻¹(k) − f,   ∂s/∂k = 1/g'(σ) = 1/r,   ∂s/∂f = −1
+//! ```
+//! with r = ∂knee/∂servo = `SixBar::transmission_ratio`. (The brief's form
+//! ∂s/∂f = −(∂k/∂f)/(∂k/∂s) gives the same −1, since ∂k/∂f = ∂k/∂s.) By virtual work,
+//! τ_s·δs = τ_s·(δk/r − δf), so the servo torque τ_s appears in the joint coordinates as
+//! ```text
+//! τ_knee  = τ_s / r
+//! τ_femur += −τ_s · side        (∂f/∂q_femur = side)
+//! ```
+//! and the servo speed is ṡ = q̇_knee / r − side·q̇_femur. A positive servo torque therefore
+//! folds the knee (r > 0) and, as a reaction through the linkage, pushes the femur joint the
+//! other way; the femur servo must hold it.
+//!
+//! Each joint torque is applied as an equal and opposite pair of body torques about the joint
+//! axis on the child and the parent link, which is exactly a generalized force on that joint
+//! alone. The torque limit is therefore exact at every physics step.
+//!
+//! # Armature
+//! A servo's reflected rotor inertia J (kg·m², [`crate::servo::DEFAULT_ARMATURE`]) has kinetic
+//! energy ½·J·ṡ². For the coxa and femur servos ṡ = q̇ and J goes on that joint's diagonal
+//! (rapier's multibody `armature`, MuJoCo's concept). For the tibia servo
+//! ṡ = q̇_knee/r − side·q̇_femur, so J·a·aᵀ with a = (−side, 1/r) on the (femur, knee) block.
+//! rapier's armature is diagonal, so we use a diagonal that dominates that block,
+//! 1.707·diag(J, J/r²) ([`KNEE_BLOCK_SCALE`], updated every step with r): simply dropping the
+//! off-diagonal made the servo mode lighter than its rotor. The femur DoF thus carries
+//! J + 1.707·J and the knee 1.707·J/r². Formulations whose joint is not a multibody DoF put the
+//! armature on the child link's inertia
+//! about the axis instead (see [`Formulation`]).
+
+use irondog_core::RobotModel;
+use irondog_core::kinematics;
+use irondog_core::names::Leg;
+use irondog_core::sixbar::SixBar;
+use rapier3d::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::servo::{ServoBank, ServoParams};
+
+/// How the legs are jointed to the trunk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Formulation {
+    /// One multibody of 18 DoF rooted at the floating trunk (all 12 joints reduced coordinates,
+    /// armature exact on the diagonal).
+    Multibody,
+    /// Each leg its own multibody rooted at its (floating) coxa, the trunk a rigid body, joined
+    /// to each coxa by an impulse revolute joint. The coxa armature goes on the coxa link's
+    /// inertia about x.
+    Split,
+    /// Every joint an impulse joint. All armature goes on the child links' inertia about the
+    /// axes.
+    Impulse,
+}
+
+/// The world's parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct WorldParams {
+    /// Physics step (s). Must divide `control_dt`.
+    pub dt: f64,
+    /// Control step (s): the servo command and latency period. Default 0.02 (50 Hz).
+    pub control_dt: f64,
+    /// The joint formulation.
+    pub formulation: Formulation,
+    /// rapier `num_solver_iterations`.
+    pub solver_iterations: usize,
+    /// rapier `num_internal_pgs_iterations`.
+    pub pgs_iterations: usize,
+    /// rapier `length_unit` (m): scales the allowed penetration (0.005·unit) and the contact
+    /// prediction distance (0.02·unit). Default 0.1 for this 30 cm robot.
+    pub length_unit: f64,
+    /// Run friction in the position-bias pass too (stops stance feet creeping).
+    pub friction_in_bias_pass: bool,
+    /// `static_contact_softness` natural frequency (Hz) and damping ratio; `None` keeps rapier's.
+    pub static_contact_softness: Option<(f64, f64)>,
+    /// Foot, link and ground friction coefficient (averaged per pair). Default 1.0.
+    pub friction: f64,
+    /// The servos.
+    pub servo: ServoParams,
+    /// Fix the trunk in space (legs-in-the-air tests).
+    pub fixed_trunk: bool,
+    /// Lowest foot point above the ground at the start (m); 0 = just touching.
+    pub clearance: f64,
+    /// Gravity (m/s², world frame). Default (0, 0, −9.81).
+    pub gravity: [f64; 3],
+}
+
+impl WorldParams {
+    /// The defaults for a robot model (the formulation and dt chosen by measurement).
+    pub fn new(model: &RobotModel) -> WorldParams {
+        WorldParams {
+            dt: 0.005,
+            control_dt: 0.02,
+            formulation: Formulation::Multibody,
+            solver_iterations: 1,
+            pgs_iterations: 4,
+            length_unit: 0.1,
+            friction_in_bias_pass: true,
+            static_contact_softness: Some((200.0, 1.0)),
+            friction: 1.0,
+            servo: ServoParams::from_config(&model.config.servo),
+            fixed_trunk: false,
+            clearance: 0.0,
+            gravity: [0.0, 0.0, -9.81],
+        }
+    }
+
+    /// The number of physics steps per control step.
+    pub fn substeps(&self) -> Result<usize> {
+        let n = self.control_dt / self.dt;
+        let r = n.round();
+        if !(self.dt.is_finite() && self.dt > 0.0 && r >= 1.0 && (n - r).abs() < 1e-6) {
+            return Err(Error::InvalidParameter {
+                name: "dt".to_string(),
+                message: format!(
+                    "must be > 0 and divide control_dt = {} s, got {}",
+                    self.control_dt, self.dt
+                ),
+            });
+        }
+        Ok(r as usize)
+    }
+
+    /// Check every value.
+    pub fn validate(&self) -> Result<()> {
+        self.substeps()?;
+        self.servo.validate()?;
+        let bad = |name: &str, message: String| {
+            Err(Error::InvalidParameter {
+                name: name.to_string(),
+                message,
+            })
+        };
+        if self.solver_iterations == 0 {
+            return bad("solver_iterations", "must be >= 1".to_string());
+        }
+        if self.pgs_iterations == 0 {
+            return bad("pgs_iterations", "must be >= 1".to_string());
+        }
+        if !(self.length_unit.is_finite() && self.length_unit > 0.0) {
+            return bad(
+                "length_unit",
+                format!("must be > 0, got {}", self.length_unit),
+            );
+        }
+        if !(self.friction.is_finite() && self.friction >= 0.0) {
+            return bad("friction", format!("must be >= 0, got {}", self.friction));
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return bad("clearance", format!("must be >= 0, got {}", self.clearance));
+        }
+        if self.gravity.iter().any(|g| !g.is_finite()) {
+            return bad("gravity", format!("must be finite, got {:?}", self.gravity));
+        }
+        if let Some((f, z)) = self.static_contact_softness
+            && !(f.is_finite() && f > 0.0 && z.is_finite() && z >= 0.0)
+        {
+            return bad(
+                "static_contact_softness",
+                format!("must be (> 0, >= 0), got ({f}, {z})"),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The tibia servo's rotor block J·a·aᵀ (a = (−side, 1/r) on femur, knee) as a diagonal that
+/// dominates it: diag(J·(1 + t/|r|), J·(1/r² + 1/(|r|·t))) ≥ J·a·aᵀ for any t > 0 (the difference
+/// is PSD); t = √2·|r| scales both diagonal entries by the same 1 + 1/√2 ≈ 1.707. A plain diagonal
+/// (dropping the off-diagonal) makes the servo mode lighter than the rotor (aᵀM⁻¹a up to 1.5/J)
+/// and the explicit servo loop unstable at 4 ms in stance; the dominant diagonal keeps the servo
+/// mode at least as heavy as the true rotor.
+pub const KNEE_BLOCK_SCALE: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+
+/// Collision group of the robot's colliders.
+const ROBOT_GROUP: Group = Group::GROUP_1;
+/// Collision group of the ground.
+const GROUND_GROUP: Group = Group::GROUP_2;
+
+/// A joint: its parent and child bodies and its axis in the parent frame.
+#[derive(Debug, Clone, Copy)]
+struct JointInfo {
+    parent: RigidBodyHandle,
+    child: RigidBodyHandle,
+    axis: Vector,
+}
+
+/// Where a joint's armature goes: a multibody DoF, or nowhere adjustable (baked into a link).
+#[derive(Debug, Clone, Copy)]
+enum ArmatureSlot {
+    Dof {
+        multibody: MultibodyJointHandle,
+        dof: usize,
+    },
+    Baked,
+}
+
+/// The simulated robot: one rapier world.
+pub struct RobotWorld {
+    model: RobotModel,
+    sixbar: SixBar,
+    params: WorldParams,
+    substeps: usize,
+    gravity: Vector,
+    integration: IntegrationParameters,
+    pipeline: PhysicsPipeline,
+    islands: IslandManager,
+    broad_phase: BroadPhaseBvh,
+    narrow_phase: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft_bodies: SoftBodySet,
+    ccd: CCDSolver,
+    trunk: RigidBodyHandle,
+    joints: [JointInfo; 12],
+    armature: [ArmatureSlot; 12],
+    feet: [ColliderHandle; 4],
+    servos: ServoBank,
+    /// Joint angles and speeds of the last physics step (rad, rad/s).
+    q: [f64; 12],
+    qd: [f64; 12],
+    /// Servo shaft angles, speeds and torques of the last physics step.
+    servo_angle: [f64; 12],
+    servo_speed: [f64; 12],
+    servo_torque: [f64; 12],
+    /// Joint torques applied in the last physics step (N·m).
+    joint_torque: [f64; 12],
+    /// Extra joint torques added every step (tests: external loads).
+    external_torque: [f64; 12],
+    steps: u64,
+}
+
+fn v3(v: nalgebra::Vector3<f64>) -> Vector {
+    Vector::new(v.x as f32, v.y as f32, v.z as f32)
+}
+
+fn rot(axis: Vector, angle: f64) -> Rotation {
+    Rotation::from_axis_angle(axis, angle as f32)
+}
+
+fn diag(m: &nalgebra::Matrix3<f64>) -> Vector {
+    Vector::new(m[(0, 0)] as f32, m[(1, 1)] as f32, m[(2, 2)] as f32)
+}
+
+impl RobotWorld {
+    /// Build the world in the standing pose (Table 5) with the lowest foot `params.clearance`
+    /// above the ground.
+    pub fn new(model: &RobotModel, params: WorldParams) -> Result<RobotWorld> {
+        params.validate()?;
+        let substeps = params.substeps()?;
+        let sixbar = SixBar::new(&model.config)?;
+        let c = &model.config;
+        let q0: [[f64; 3]; 4] = Leg::ALL.map(|leg| model.standing_q(leg));
+
+        let mut integration = IntegrationParameters {
+            dt: params.dt as f32,
+            num_solver_iterations: params.solver_iterations,
+            num_internal_pgs_iterations: params.pgs_iterations,
+            length_unit: params.length_unit as f32,
+            friction_in_bias_pass: params.friction_in_bias_pass,
+            max_ccd_substeps: 0,
+            ..IntegrationParameters::default()
+        };
+        if let Some((f, z)) = params.static_contact_softness {
+            integration.static_contact_softness = SpringCoefficients::new(f as f32, z as f32);
+        }
+
+        let mut bodies = RigidBodySet::new();
+        let mut colliders = ColliderSet::new();
+        let mut impulse_joints = ImpulseJointSet::new();
+        let mut multibody_joints = MultibodyJointSet::new();
+
+        // Height: the lowest foot sphere just touches z = 0 (plus the clearance).
+        let feet = kinematics::standing_feet(model);
+        let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
+        let trunk_z = -lowest + c.legs.foot_radius + params.clearance;
+
+        let robot_groups =
+            InteractionGroups::new(ROBOT_GROUP, GROUND_GROUP, InteractionTestMode::And);
+        let ground_groups =
+            InteractionGroups::new(GROUND_GROUP, ROBOT_GROUP, InteractionTestMode::And);
+        let mu = params.friction as f32;
+        let body = |fixed: bool, pose: Pose, com: Vector, mass: f64, inertia: Vector| {
+            let builder = if fixed {
+                RigidBodyBuilder::fixed()
+            } else {
+                RigidBodyBuilder::dynamic()
+            };
+            builder
+                .pose(pose)
+                .additional_mass_properties(MassProperties::new(com, mass as f32, inertia))
+                .can_sleep(false)
+                .ccd_enabled(false)
+                .build()
+        };
+        let shape = |b: ColliderBuilder, at: Vector| {
+            b.translation(at)
+                .density(0.0)
+                .friction(mu)
+                .collision_groups(robot_groups)
+                .build()
+        };
+
+        // Ground.
+        let ground = bodies.insert(RigidBodyBuilder::fixed().build());
+        colliders.insert_with_parent(
+            ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z))
+                .friction(mu)
+                .collision_groups(ground_groups)
+                .build(),
+            ground,
+            &mut bodies,
+        );
+
+        // Trunk.
+        let trunk_pose = Pose::from_translation(Vector::new(0.0, 0.0, trunk_z as f32));
+        let trunk = bodies.insert(body(
+            params.fixed_trunk,
+            trunk_pose,
+            Vector::ZERO,
+            c.trunk.mass,
+            diag(&model.trunk_inertia()),
+        ));
+        let t = &c.trunk;
+        colliders.insert_with_parent(
+            shape(
+                ColliderBuilder::cuboid(
+                    (t.length / 2.0) as f32,
+                    (t.width / 2.0) as f32,
+                    (t.height / 2.0) as f32,
+                ),
+                Vector::ZERO,
+            ),
+            trunk,
+            &mut bodies,
+        );
+
+        let arm = params.servo.armature;
+        let (l1, l2, l3) = (c.legs.coxa_offset, c.femur.length, c.tibia.length);
+        let r_foot = c.legs.foot_radius;
+        let mut joints = Vec::with_capacity(12);
+        let mut armature = Vec::with_capacity(12);
+        let mut feet_h = Vec::with_capacity(4);
+        let mut mb_init: Vec<(MultibodyJointHandle, RigidBodyHandle, f64)> = Vec::new();
+        for leg in Leg::ALL {
+            let s = leg.side();
+            let q = q0[leg.index()];
+            let axes = [
+                Vector::X,
+                Vector::new(0.0, s as f32, 0.0),
+                Vector::new(0.0, -1.0, 0.0),
+            ];
+            let anchors = [
+                v3(model.hip(leg)),
+                Vector::new(0.0, (s * l1) as f32, 0.0),
+                Vector::new(0.0, 0.0, -l2 as f32),
+            ];
+            // Link poses in the standing pose.
+            let coxa_pose = trunk_pose * Pose::from_parts(anchors[0], rot(axes[0], q[0]));
+            let femur_pose = coxa_pose * Pose::from_parts(anchors[1], rot(axes[1], q[1]));
+            let tibia_pose = femur_pose * Pose::from_parts(anchors[2], rot(axes[2], q[2]));
+
+            // Inertias; armature baked into links where the joint is not a multibody DoF.
+            let mut coxa_i = diag(&model.coxa_inertia());
+            let mut femur_i = diag(&model.femur_inertia());
+            let mut tibia_i = diag(&model.tibia_inertia());
+            let knee_arm = {
+                let sv = sixbar.servo_from_knee(s * q[1], q[2])?;
+                let r = sixbar.transmission_ratio(s * q[1], sv)?;
+                arm / (r * r)
+            };
+            match params.formulation {
+                Formulation::Multibody => {}
+                Formulation::Split => coxa_i.x += arm as f32,
+                Formulation::Impulse => {
+                    coxa_i.x += arm as f32;
+                    femur_i.y += (2.0 * arm) as f32;
+                    tibia_i.y += knee_arm as f32;
+                }
+            }
+            let coxa_com = model.coxa_com_local();
+            let coxa_com = Vector::new(
+                coxa_com.x as f32,
+                (s * coxa_com.y) as f32,
+                coxa_com.z as f32,
+            );
+            let coxa = bodies.insert(body(false, coxa_pose, coxa_com, c.coxa.mass, coxa_i));
+            let femur = bodies.insert(body(
+                false,
+                femur_pose,
+                Vector::new(0.0, 0.0, (-l2 / 2.0) as f32),
+                c.femur.mass,
+                femur_i,
+            ));
+            let tibia = bodies.insert(body(
+                false,
+                tibia_pose,
+                Vector::new(0.0, 0.0, (-l3 / 2.0) as f32),
+                c.tibia.mass,
+                tibia_i,
+            ));
+
+            // Colliders: femur and tibia boxes, the foot sphere. The tibia box stops one foot
+            // diameter short of the tip so that only the sphere touches there.
+            let (fw, ft) = (c.femur.width, c.femur.thickness);
+            colliders.insert_with_parent(
+                shape(
+                    ColliderBuilder::cuboid(
+                        (fw / 2.0) as f32,
+                        (ft / 2.0) as f32,
+                        (l2 / 2.0) as f32,
+                    ),
+                    Vector::new(0.0, 0.0, (-l2 / 2.0) as f32),
+                ),
+                femur,
+                &mut bodies,
+            );
+            let (tw, tt) = (c.tibia.width, c.tibia.thickness);
+            let tl = l3 - 2.0 * r_foot;
+            colliders.insert_with_parent(
+                shape(
+                    ColliderBuilder::cuboid(
+                        (tw / 2.0) as f32,
+                        (tt / 2.0) as f32,
+                        (tl / 2.0) as f32,
+                    ),
+                    Vector::new(0.0, 0.0, (-tl / 2.0) as f32),
+                ),
+                tibia,
+                &mut bodies,
+            );
+            feet_h.push(colliders.insert_with_parent(
+                shape(
+                    ColliderBuilder::ball(r_foot as f32),
+                    Vector::new(0.0, 0.0, -l3 as f32),
+                ),
+                tibia,
+                &mut bodies,
+            ));
+
+            // Joints.
+            let limits = [0, 1, 2].map(|j| model.joint_limits(leg, j));
+            let links = [(trunk, coxa), (coxa, femur), (femur, tibia)];
+            for j in 0..3 {
+                let (p, ch) = links[j];
+                let joint = RevoluteJointBuilder::new(axes[j])
+                    .local_anchor1(anchors[j])
+                    .local_anchor2(Vector::ZERO)
+                    .limits([limits[j][0] as f32, limits[j][1] as f32])
+                    .contacts_enabled(false)
+                    .build();
+                let as_multibody = match params.formulation {
+                    Formulation::Multibody => true,
+                    Formulation::Split => j > 0,
+                    Formulation::Impulse => false,
+                };
+                let slot = if as_multibody {
+                    let h = multibody_joints.insert(p, ch, joint, true).ok_or_else(|| {
+                        Error::InvalidParameter {
+                            name: "formulation".to_string(),
+                            message: "rapier refused a multibody joint".to_string(),
+                        }
+                    })?;
+                    mb_init.push((h, ch, q[j]));
+                    ArmatureSlot::Dof {
+                        multibody: h,
+                        dof: 0,
+                    }
+                } else {
+                    impulse_joints.insert(p, ch, joint, true);
+                    ArmatureSlot::Baked
+                };
+                joints.push(JointInfo {
+                    parent: p,
+                    child: ch,
+                    axis: axes[j],
+                });
+                armature.push(slot);
+            }
+        }
+
+        // Multibody coordinates: rapier starts every joint at 0; set them to the standing pose
+        // and resolve each joint's DoF index.
+        if !mb_init.is_empty() {
+            // Group by multibody: apply the displacement vector of each.
+            let mut done: Vec<RigidBodyHandle> = Vec::new();
+            for &(h, _, _) in &mb_init {
+                let Some((mb, _)) = multibody_joints.get_mut(h) else {
+                    continue;
+                };
+                let root = mb.root().rigid_body_handle();
+                if done.contains(&root) {
+                    continue;
+                }
+                done.push(root);
+                let mut disp = vec![0.0f32; mb.ndofs()];
+                for &(_, child, q) in &mb_init {
+                    if let Some(link) = mb.links().find(|l| l.rigid_body_handle() == child) {
+                        disp[link.assembly_id()] = q as f32;
+                    }
+                }
+                mb.apply_displacements(&disp);
+                mb.forward_kinematics(&bodies, true);
+                mb.update_rigid_bodies(&mut bodies, true);
+            }
+            // No default joint damping (rapier puts 0.1 N·m·s/rad on every angular DoF, the
+            // floating root's included): the servo's kd is the only joint damping.
+            for &(h, _, _) in &mb_init {
+                if let Some((mb, _)) = multibody_joints.get_mut(h) {
+                    mb.damping_mut().fill(0.0);
+                }
+            }
+            for slot in armature.iter_mut() {
+                if let ArmatureSlot::Dof { multibody, dof } = slot
+                    && let Some((mb, link_id)) = multibody_joints.get(*multibody)
+                    && let Some(link) = mb.link(link_id)
+                {
+                    *dof = link.assembly_id();
+                }
+            }
+        }
+
+        let joints: [JointInfo; 12] = joints.try_into().map_err(|_| Error::InvalidParameter {
+            name: "joints".to_string(),
+            message: "expected 12".to_string(),
+        })?;
+        let armature: [ArmatureSlot; 12] =
+            armature.try_into().map_err(|_| Error::InvalidParameter {
+                name: "joints".to_string(),
+                message: "expected 12".to_string(),
+            })?;
+        let feet: [ColliderHandle; 4] = feet_h.try_into().map_err(|_| Error::InvalidParameter {
+            name: "feet".to_string(),
+            message: "expected 4".to_string(),
+        })?;
+
+        let gravity = Vector::new(
+            params.gravity[0] as f32,
+            params.gravity[1] as f32,
+            params.gravity[2] as f32,
+        );
+        let mut world = RobotWorld {
+            model: model.clone(),
+            sixbar,
+            servos: ServoBank::new(params.servo.clone(), &[0.0; 12])?,
+            params,
+            substeps,
+            gravity,
+            integration,
+            pipeline: PhysicsPipeline::new(),
+            islands: IslandManager::new(),
+            broad_phase: BroadPhaseBvh::new(),
+            narrow_phase: NarrowPhase::new(),
+            bodies,
+            colliders,
+            impulse_joints,
+            multibody_joints,
+            soft_bodies: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            trunk,
+            joints,
+            armature,
+            feet,
+            q: [0.0; 12],
+            qd: [0.0; 12],
+            servo_angle: [0.0; 12],
+            servo_speed: [0.0; 12],
+            servo_torque: [0.0; 12],
+            joint_torque: [0.0; 12],
+            external_torque: [0.0; 12],
+            steps: 0,
+        };
+        world.read_joints();
+        world.read_servos()?;
+        let targets = world.servo_angle;
+        world.servos.reset(&targets);
+        Ok(world)
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The six-bar.
+    pub fn sixbar(&self) -> &SixBar {
+        &self.sixbar
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &WorldParams {
+        &self.params
+    }
+
+    /// Physics steps per control step.
+    pub fn substeps(&self) -> usize {
+        self.substeps
+    }
+
+    /// Simulated time (s).
+    pub fn time(&self) -> f64 {
+        self.steps as f64 * self.params.dt
+    }
+
+    /// Command servo-angle targets (rad, `JOINT_NAMES` order; the tibia entries are tibia servo
+    /// shaft angles) at a control step. They act after the configured latency.
+    pub fn command_servos(&mut self, targets: &[f64; 12]) -> Result<()> {
+        self.servos.command(targets)
+    }
+
+    /// The servo targets (rad) that hold the joint angles `q` (`JOINT_NAMES` order): the tibia
+    /// entries go through the six-bar inverse.
+    pub fn servo_targets_for_joints(&self, q: &[f64; 12]) -> Result<[f64; 12]> {
+        let mut out = *q;
+        for leg in Leg::ALL {
+            let i = 3 * leg.index();
+            out[i + 2] = self
+                .sixbar
+                .servo_from_knee(leg.side() * q[i + 1], q[i + 2])?;
+        }
+        Ok(out)
+    }
+
+    /// Command joint-angle targets (rad, `JOINT_NAMES` order) at a control step.
+    pub fn command_joints(&mut self, q: &[f64; 12]) -> Result<()> {
+        let t = self.servo_targets_for_joints(q)?;
+        self.servos.command(&t)
+    }
+
+    /// Extra joint torques (N·m, `JOINT_NAMES` order) applied every physics step from now on,
+    /// on top of the servos: external loads for tests and perturbations.
+    pub fn set_external_joint_torques(&mut self, tau: &[f64; 12]) -> Result<()> {
+        if tau.iter().any(|t| !t.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "external joint torques".to_string(),
+                message: format!("must be finite, got {tau:?}"),
+            });
+        }
+        self.external_torque = *tau;
+        Ok(())
+    }
+
+    /// Run one control step: `substeps` physics steps.
+    pub fn step_control(&mut self) -> Result<()> {
+        for _ in 0..self.substeps {
+            self.step_physics()?;
+        }
+        Ok(())
+    }
+
+    /// The angular velocity of a body. rapier copies a multibody's generalized velocities into
+    /// its links' rigid bodies one step late (measured: a link's `angvel()` at the start of step n
+    /// is the multibody velocity after step n − 1), which as a one-step delay in the servo's
+    /// damping made the servo loop unstable at 4 ms; multibody links are therefore read from the
+    /// multibody itself (body Jacobian × generalized velocity).
+    fn angvel(&self, h: RigidBodyHandle) -> Vector {
+        self.body_velocity(h).1
+    }
+
+    /// The linear (of the centre of mass) and angular velocity of a body, world frame; see
+    /// [`RobotWorld::angvel`] for why multibody links are read from the multibody.
+    fn body_velocity(&self, h: RigidBodyHandle) -> (Vector, Vector) {
+        if let Some(id) = self.multibody_joints.rigid_body_link(h)
+            && let Some(mb) = self.multibody_joints.get_multibody(id.multibody)
+        {
+            let j = mb.body_jacobian(id.id);
+            let v = mb.generalized_velocity();
+            if j.ncols() == v.len() {
+                let t = j * v;
+                return (Vector::new(t[0], t[1], t[2]), Vector::new(t[3], t[4], t[5]));
+            }
+        }
+        let b = &self.bodies[h];
+        (b.linvel(), b.angvel())
+    }
+
+    fn read_joints(&mut self) {
+        for i in 0..12 {
+            let j = self.joints[i];
+            let (p, c) = (&self.bodies[j.parent], &self.bodies[j.child]);
+            let rel = p.rotation().inverse() * *c.rotation();
+            let v = Vector::new(rel.x, rel.y, rel.z);
+            let mut a = 2.0 * f64::from(v.dot(j.axis)).atan2(f64::from(rel.w));
+            if a > std::f64::consts::PI {
+                a -= std::f64::consts::TAU;
+            } else if a < -std::f64::consts::PI {
+                a += std::f64::consts::TAU;
+            }
+            self.q[i] = a;
+            let axis_w = *p.rotation() * j.axis;
+            self.qd[i] = match self.armature[i] {
+                ArmatureSlot::Dof { multibody, dof } => self
+                    .multibody_joints
+                    .get(multibody)
+                    .map(|(mb, _)| f64::from(mb.generalized_velocity()[dof]))
+                    .unwrap_or(0.0),
+                ArmatureSlot::Baked => {
+                    f64::from((self.angvel(j.child) - self.angvel(j.parent)).dot(axis_w))
+                }
+            };
+        }
+    }
+
+    /// Servo shaft angles and speeds from the joint state; returns the knee ratios r per leg.
+    fn read_servos(&mut self) -> Result<[f64; 4]> {
+        let mut ratios = [0.0; 4];
+        let [klo, khi] = self.sixbar.knee_range();
+        for leg in Leg::ALL {
+            let i = 3 * leg.index();
+            let s = leg.side();
+            self.servo_angle[i] = self.q[i];
+            self.servo_speed[i] = self.qd[i];
+            self.servo_angle[i + 1] = self.q[i + 1];
+            self.servo_speed[i + 1] = self.qd[i + 1];
+            let f = s * self.q[i + 1];
+            if !(f.is_finite() && self.q[i + 2].is_finite()) {
+                return Err(Error::Unstable {
+                    message: format!("{leg} joint angles are not finite"),
+                });
+            }
+            // The knee may pass its limit slightly (soft limit constraints); the linkage is
+            // evaluated at the limit then.
+            let k = self.q[i + 2].clamp(klo, khi);
+            let servo = self
+                .sixbar
+                .servo_from_knee(f, k)
+                .map_err(|e| Error::Unstable {
+                    message: e.to_string(),
+                })?;
+            let r = self
+                .sixbar
+                .transmission_ratio(f, servo)
+                .map_err(|e| Error::Unstable {
+                    message: e.to_string(),
+                })?;
+            ratios[leg.index()] = r;
+            self.servo_angle[i + 2] = servo;
+            self.servo_speed[i + 2] = self.qd[i + 2] / r - s * self.qd[i + 1];
+        }
+        Ok(ratios)
+    }
+
+    /// One physics step: servo torques from the current state, then the rapier step.
+    pub fn step_physics(&mut self) -> Result<()> {
+        self.read_joints();
+        let ratios = self.read_servos()?;
+        let mut tau = self.external_torque;
+        for leg in Leg::ALL {
+            let i = 3 * leg.index();
+            let s = leg.side();
+            for k in 0..3 {
+                self.servo_torque[i + k] = self
+                    .servos
+                    .torque(i + k, self.servo_angle[i + k], self.servo_speed[i + k])
+                    .unwrap_or(0.0);
+            }
+            let r = ratios[leg.index()];
+            tau[i] += self.servo_torque[i];
+            tau[i + 1] += self.servo_torque[i + 1] - s * self.servo_torque[i + 2];
+            tau[i + 2] += self.servo_torque[i + 2] / r;
+            // Armature of the knee follows the ratio.
+            if let ArmatureSlot::Dof { multibody, dof } = self.armature[i + 2]
+                && let Some((mb, _)) = self.multibody_joints.get_mut(multibody)
+            {
+                let arm = self.params.servo.armature;
+                mb.armature_mut()[dof] = (KNEE_BLOCK_SCALE * arm / (r * r)) as f32;
+            }
+        }
+        if self.steps == 0 {
+            self.set_static_armature();
+        }
+        self.joint_torque = tau;
+        for (_, b) in self.bodies.iter_mut() {
+            b.reset_torques(false);
+        }
+        for (j, t) in self.joints.iter().zip(tau.iter()) {
+            let axis_w = *self.bodies[j.parent].rotation() * j.axis * (*t as f32);
+            self.bodies[j.child].add_torque(axis_w, false);
+            self.bodies[j.parent].add_torque(-axis_w, false);
+        }
+        self.pipeline.step(
+            self.gravity,
+            &self.integration,
+            &mut self.islands,
+            &mut self.broad_phase,
+            &mut self.narrow_phase,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft_bodies,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        self.steps += 1;
+        let p = self.bodies[self.trunk].translation();
+        if !(p.is_finite() && p.z.abs() < 100.0) {
+            return Err(Error::Unstable {
+                message: format!("trunk at {p:?}"),
+            });
+        }
+        Ok(())
+    }
+
+    /// Coxa J and femur J + (1 + 1/√2)·J (femur servo + the tibia servo's rotor, see the module doc).
+    fn set_static_armature(&mut self) {
+        let arm = self.params.servo.armature;
+        for leg in 0..4 {
+            for (k, a) in [(0, arm), (1, arm + KNEE_BLOCK_SCALE * arm)] {
+                if let ArmatureSlot::Dof { multibody, dof } = self.armature[3 * leg + k]
+                    && let Some((mb, _)) = self.multibody_joints.get_mut(multibody)
+                {
+                    mb.armature_mut()[dof] = a as f32;
+                }
+            }
+        }
+    }
+
+    /// Joint angles (rad, `JOINT_NAMES` order) at the start of the last physics step.
+    pub fn joint_positions(&self) -> [f64; 12] {
+        self.q
+    }
+
+    /// Joint angles (rad) of the current state.
+    pub fn current_joint_positions(&mut self) -> [f64; 12] {
+        self.read_joints();
+        self.q
+    }
+
+    /// Joint speeds (rad/s) at the start of the last physics step.
+    pub fn joint_velocities(&self) -> [f64; 12] {
+        self.qd
+    }
+
+    /// Servo shaft angles (rad) at the start of the last physics step.
+    pub fn servo_angles(&self) -> [f64; 12] {
+        self.servo_angle
+    }
+
+    /// Servo shaft speeds (rad/s) at the start of the last physics step.
+    pub fn servo_velocities(&self) -> [f64; 12] {
+        self.servo_speed
+    }
+
+    /// Servo shaft torques (N·m) of the last physics step.
+    pub fn servo_torques(&self) -> [f64; 12] {
+        self.servo_torque
+    }
+
+    /// Joint torques (N·m) applied in the last physics step (servos through the six-bar plus
+    /// external torques).
+    pub fn joint_torques(&self) -> [f64; 12] {
+        self.joint_torque
+    }
+
+    /// Trunk centre position (m).
+    pub fn trunk_position(&self) -> [f64; 3] {
+        let p = self.bodies[self.trunk].translation();
+        [p.x, p.y, p.z].map(f64::from)
+    }
+
+    /// Trunk linear velocity (m/s, world frame, of its centre).
+    pub fn trunk_linvel(&self) -> [f64; 3] {
+        let v = self.body_velocity(self.trunk).0;
+        [v.x, v.y, v.z].map(f64::from)
+    }
+
+    /// Trunk angular velocity (rad/s, world frame).
+    pub fn trunk_angvel(&self) -> [f64; 3] {
+        let w = self.body_velocity(self.trunk).1;
+        [w.x, w.y, w.z].map(f64::from)
+    }
+
+    /// Trunk orientation as a quaternion (w, x, y, z).
+    pub fn trunk_quaternion(&self) -> [f64; 4] {
+        let r = self.bodies[self.trunk].rotation();
+        [r.w, r.x, r.y, r.z].map(f64::from)
+    }
+
+    /// Foot sphere centres (m), in leg order.
+    pub fn foot_positions(&self) -> [[f64; 3]; 4] {
+        self.feet.map(|h| {
+            let p = self.colliders[h].translation();
+            [p.x, p.y, p.z].map(f64::from)
+        })
+    }
+
+    /// How deep each foot sphere is in the ground (m), 0 if above.
+    pub fn foot_penetrations(&self) -> [f64; 4] {
+        let r = self.model.config.legs.foot_radius;
+        self.foot_positions().map(|p| (r - p[2]).max(0.0))
+    }
+
+    /// The full state, as raw bits, for determinism checks: every body's pose and velocity and
+    /// every multibody's generalized velocities.
+    pub fn state_bits(&self) -> Vec<u32> {
+        let mut out = Vec::new();
+        for (_, b) in self.bodies.iter() {
+            let p = b.position();
+            let (v, w) = (b.linvel(), b.angvel());
+            let (t, r) = (p.translation, p.rotation);
+            for x in [
+                t.x, t.y, t.z, r.x, r.y, r.z, r.w, v.x, v.y, v.z, w.x, w.y, w.z,
+            ] {
+                out.push(x.to_bits());
+            }
+        }
+        for mb in self.multibody_joints.multibodies() {
+            out.extend(mb.generalized_velocity().iter().map(|x| x.to_bits()));
+        }
+        out
+    }
+}
