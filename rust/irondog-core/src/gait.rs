@@ -358,7 +358,7 @@ pub struct PatternConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct GaitConfig {
-    /// Swing apex above the stance line (m), `default` preset. Default 0.05.
+    /// Swing apex above the stance line (m), `default` preset. Default 0.03.
     pub clearance: f64,
     /// Largest horizontal step per leg, |S| (m); every pattern's command limits must keep every
     /// leg's step within it. Default 0.12.
@@ -366,6 +366,10 @@ pub struct GaitConfig {
     /// Shift of the stance line along the trunk's z (m), both presets; negative lowers the feet
     /// (raises the trunk). Default 0.0 (the standing feet of Table 5).
     pub stance_z_offset: f64,
+    /// Shift of the stance line along the trunk's x (m), `default` preset; negative moves the
+    /// feet back. Default −0.05 (1.5 cm behind the hips; Table 5's standing feet are 0.0354 m
+    /// ahead of them).
+    pub stance_x_offset: f64,
     /// Trot timing and command limits.
     pub trot: PatternConfig,
     /// Pace timing and command limits.
@@ -434,6 +438,12 @@ impl GaitConfig {
             true,
             "a finite number (m)",
         )?;
+        check_value(
+            "gait.stance_x_offset",
+            self.stance_x_offset,
+            self.stance_x_offset.abs() <= 0.1,
+            "a number in [-0.1, 0.1] (m)",
+        )?;
         for p in Pattern::ALL {
             self.pattern(p).validate(p.name())?;
         }
@@ -475,10 +485,11 @@ impl Gait {
         cfg.validate()?;
         let preset = Preset::from_name(preset)?;
         let dz = Vector3::new(0.0, 0.0, cfg.stance_z_offset);
+        let dx = Vector3::new(cfg.stance_x_offset, 0.0, 0.0);
         let (shape, neutral) = match preset {
             Preset::Default => {
                 let feet = kinematics::standing_feet(model);
-                (default_shape(cfg.clearance)?, feet.map(|f| f + dz))
+                (default_shape(cfg.clearance)?, feet.map(|f| f + dx + dz))
             }
             Preset::Paper => {
                 let a_mid = 0.5 * (PAPER_POINTS[0][0] + PAPER_POINTS[N_POINTS - 1][0]);

@@ -163,7 +163,7 @@ pub struct RewardConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CommandConfig {
-    /// Forward speed range [min, max] (m/s). Default [0.1, 0.1]: the baseline's walking speed.
+    /// Forward speed range [min, max] (m/s). Default [0.15, 0.15].
     pub vx: [f64; 2],
     /// Lateral speed range [min, max] (m/s). Default [0, 0].
     pub vy: [f64; 2],

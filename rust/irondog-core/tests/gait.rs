@@ -266,10 +266,11 @@ fn default_shape_is_table3_on_the_standing_feet_with_the_configured_clearance() 
     assert!((w_max.value - cfg.clearance).abs() < 1e-12);
     let (u_min, u_max) = bezier_extrema(shape, 0).unwrap();
     assert!((u_min.value - -0.651_671).abs() < 1e-5 && (u_max.value - 0.672_049).abs() < 1e-5);
-    // The stance line goes through the standing feet.
+    // The stance line goes through the standing feet, moved by `stance_x_offset`.
     let feet = standing_feet(&m);
+    let dx = nalgebra::Vector3::new(cfg.stance_x_offset, 0.0, 0.0);
     for leg in Leg::ALL {
-        assert!((g.neutral_feet()[leg.index()] - feet[leg.index()]).norm() < 1e-15);
+        assert!((g.neutral_feet()[leg.index()] - feet[leg.index()] - dx).norm() < 1e-15);
         let f = feet[leg.index()] - m.hip(leg);
         assert!(
             (f.x - 0.035_355).abs() < 1e-5 && (f.z - -0.205_061).abs() < 1e-5,
@@ -557,7 +558,7 @@ fn commands_outside_the_limits_or_not_finite_are_errors() {
     let trot = g.limits(Pattern::Trot).clone();
     assert_eq!(
         (trot.max_vx, trot.max_vy, trot.max_yaw_rate),
-        (0.15, 0.075, 0.4)
+        (0.2, 0.1, 0.5)
     );
     let creep = g.limits(Pattern::Creep).clone();
     assert_eq!(
@@ -565,15 +566,15 @@ fn commands_outside_the_limits_or_not_finite_are_errors() {
         (0.05, 0.025, 0.13)
     );
     let at = |p, c: Command| g.foot_targets(0.1, p, &c);
-    assert!(at(Pattern::Trot, Command::new(0.15, -0.075, 0.4)).is_ok());
-    let e = at(Pattern::Trot, Command::new(0.16, 0.0, 0.0)).unwrap_err();
+    assert!(at(Pattern::Trot, Command::new(0.2, -0.1, 0.5)).is_ok());
+    let e = at(Pattern::Trot, Command::new(0.21, 0.0, 0.0)).unwrap_err();
     assert_eq!(arg_of(&e), "cmd.vx");
     assert!(
-        e.to_string().contains("0.15") && e.to_string().contains("gait.trot.max_vx"),
+        e.to_string().contains("0.2") && e.to_string().contains("gait.trot.max_vx"),
         "{e}"
     );
     assert_eq!(
-        arg_of(&at(Pattern::Trot, Command::new(0.0, -0.08, 0.0)).unwrap_err()),
+        arg_of(&at(Pattern::Trot, Command::new(0.0, -0.11, 0.0)).unwrap_err()),
         "cmd.vy"
     );
     assert_eq!(
@@ -606,7 +607,7 @@ fn commands_outside_the_limits_or_not_finite_are_errors() {
     let c = g
         .clamp_command(Pattern::Trot, &Command::new(1.0, -1.0, 0.1))
         .unwrap();
-    assert_eq!(c, Command::new(0.15, -0.075, 0.1));
+    assert_eq!(c, Command::new(0.2, -0.1, 0.1));
     assert!(
         g.clamp_command(Pattern::Trot, &Command::new(f64::NAN, 0.0, 0.0))
             .is_err()
@@ -637,10 +638,12 @@ fn the_corner_steps_fit_max_step() {
         let cmd = Command::new(lim.max_vx, lim.max_vy, lim.max_yaw_rate);
         let s = g.step_vectors(p, &cmd).unwrap();
         let longest = s.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
-        assert!(
-            longest <= g.max_step() && longest > 0.9 * g.max_step(),
-            "{p}: {longest}"
-        );
+        assert!(longest <= g.max_step(), "{p}: {longest}");
+        // The pace and creep limits are set by max_step; the trot's short swing is bound by
+        // the servo speed first (peak_joint_speeds_at_the_corners_...).
+        if p != Pattern::Trot {
+            assert!(longest > 0.9 * g.max_step(), "{p}: {longest}");
+        }
     }
 }
 
@@ -662,7 +665,7 @@ fn config_validation_names_the_field() {
     assert_eq!(field_of(&c.validate().unwrap_err()), "gait.max_step");
     // Limits whose corner step exceeds max_step are refused at build.
     let mut c = base.clone();
-    c.trot.max_vx = 0.3;
+    c.trot.max_vx = 0.6;
     let e = Gait::new(&model(), &c, "default").unwrap_err();
     assert_eq!(field_of(&e), "gait.trot");
     assert!(e.to_string().contains("gait.max_step"), "{e}");
@@ -682,10 +685,10 @@ fn gait_keys_are_in_the_config_and_overridable() {
     }
     let cfg = RobotConfig::with_overrides(
         None,
-        &[("gait.trot.period".to_string(), toml::Value::Float(0.8))],
+        &[("gait.trot.period".to_string(), toml::Value::Float(0.6))],
     )
     .unwrap();
-    assert_eq!(cfg.gait.trot.period, 0.8);
+    assert_eq!(cfg.gait.trot.period, 0.6);
     let e = RobotConfig::with_overrides(
         None,
         &[("gait.trot.periodd".to_string(), toml::Value::Float(0.8))],
@@ -694,8 +697,8 @@ fn gait_keys_are_in_the_config_and_overridable() {
     assert!(matches!(e, Error::UnknownKey { .. }));
     let m = RobotModel::new(cfg);
     let g = Gait::from_model(&m, "default").unwrap();
-    assert_eq!(g.period(Pattern::Trot), 0.8);
-    assert_eq!(g.swing_duration(Pattern::Trot), 0.4);
+    assert_eq!(g.period(Pattern::Trot), 0.6);
+    assert_eq!(g.swing_duration(Pattern::Trot), 0.3);
 }
 
 #[test]
