@@ -448,30 +448,20 @@ impl RobotWorld {
 
             // Colliders: femur and tibia boxes, the foot sphere. The tibia box stops one foot
             // diameter short of the tip so that only the sphere touches there.
-            let (fw, ft) = (c.femur.width, c.femur.thickness);
-            colliders.insert_with_parent(
+            // A bar hanging down its body's −z from the joint: width, thickness, length (m).
+            let bar = |w: f64, t: f64, l: f64| {
                 shape(
-                    ColliderBuilder::cuboid(
-                        (fw / 2.0) as f32,
-                        (ft / 2.0) as f32,
-                        (l2 / 2.0) as f32,
-                    ),
-                    Vector::new(0.0, 0.0, (-l2 / 2.0) as f32),
-                ),
+                    ColliderBuilder::cuboid((w / 2.0) as f32, (t / 2.0) as f32, (l / 2.0) as f32),
+                    Vector::new(0.0, 0.0, (-l / 2.0) as f32),
+                )
+            };
+            colliders.insert_with_parent(
+                bar(c.femur.width, c.femur.thickness, l2),
                 femur,
                 &mut bodies,
             );
-            let (tw, tt) = (c.tibia.width, c.tibia.thickness);
-            let tl = l3 - 2.0 * r_foot;
             colliders.insert_with_parent(
-                shape(
-                    ColliderBuilder::cuboid(
-                        (tw / 2.0) as f32,
-                        (tt / 2.0) as f32,
-                        (tl / 2.0) as f32,
-                    ),
-                    Vector::new(0.0, 0.0, (-tl / 2.0) as f32),
-                ),
+                bar(c.tibia.width, c.tibia.thickness, l3 - 2.0 * r_foot),
                 tibia,
                 &mut bodies,
             );
