@@ -34,7 +34,9 @@ replay of 5 s of the baseline trot's joint targets without a fall (trunk height 
 Measured (MuJoCo 4.0.1): at kp = 40 the stand slip is 2.5–3.5 mm for dt ≤ 5 ms (a transient
 while the compliant legs settle: the robot rocks back, the lightly loaded front feet slide; it
 converges to ≈ 2.5 mm as dt → 0, so it is physics, not integration error), so no dt passes the
-2 mm criterion; at kp = 100 dt = 2 and 4 ms pass. Run ``python train/mujoco_reference.py --help``.
+2 mm criterion; at kp = 100 (irondog's servo gain, the default here) dt = 2 and 4 ms pass. The
+stand is measured from the spawn; irondog's own standing test starts after a 0.5 s landing, so
+the two are not yet the same test. Run ``python train/mujoco_reference.py --help``.
 """
 
 from __future__ import annotations
@@ -85,11 +87,16 @@ def _urdf_efforts(spec: mujoco.MjSpec) -> dict[str, float]:
     return {j.name: float(j.actfrcrange[1]) for j in spec.joints if j.actfrclimited}
 
 
+# irondog's servo gains (rust/irondog-sim/src/servo.rs, `ServoParams::from_config`).
+SERVO_KP = 100.0
+SERVO_KD = 0.5
+
+
 def build_model(
     dt: float,
     *,
-    kp: float = 40.0,
-    kd: float = 0.5,
+    kp: float = SERVO_KP,
+    kd: float = SERVO_KD,
     armature: float = 2.0e-3,
     friction: float = 1.0,
 ) -> mujoco.MjModel:
@@ -374,8 +381,10 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help=f"comma-separated dt values in s (default: {','.join(map(str, DEFAULT_LADDER))})",
     )
-    parser.add_argument("--kp", type=float, default=40.0, help="servo kp (N·m/rad)")
-    parser.add_argument("--kd", type=float, default=0.5, help="servo kd (N·m·s/rad)")
+    parser.add_argument(
+        "--kp", type=float, default=SERVO_KP, help="servo kp (N·m/rad); default irondog's"
+    )
+    parser.add_argument("--kd", type=float, default=SERVO_KD, help="servo kd (N·m·s/rad)")
     args = parser.parse_args(argv)
 
     ladder: tuple[float, ...] = args.ladder or ((0.002, 0.005) if args.quick else DEFAULT_LADDER)
