@@ -43,8 +43,10 @@ def test_actuator_gains_limits_and_armature(model: mujoco.MjModel) -> None:
         limit = knee if name.endswith("_tibia") else STALL
         np.testing.assert_allclose(model.actuator_forcerange[i], [-limit, limit])
         assert model.actuator_forcelimited[i]
-        np.testing.assert_allclose(model.actuator_gainprm[i, 0], 40.0)
-        np.testing.assert_allclose(model.actuator_biasprm[i, :3], [0.0, -40.0, -0.5])
+        np.testing.assert_allclose(model.actuator_gainprm[i, 0], mjr.SERVO_KP)
+        np.testing.assert_allclose(
+            model.actuator_biasprm[i, :3], [0.0, -mjr.SERVO_KP, -mjr.SERVO_KD]
+        )
         dof = model.jnt_dofadr[model.joint(name).id]
         assert model.dof_armature[dof] == pytest.approx(2.0e-3)
         assert model.dof_damping[dof] == 0.0
@@ -124,7 +126,7 @@ def test_actuator_law_and_force_limit() -> None:
     assert np.any(peak >= 0.99 * limit)  # the limit is reached, so it is the clamp that holds
     # The servo law: τ = clamp(kp·e − kd·ω, ±τmax).
     mujoco.mj_forward(model, data)
-    tau = 40.0 * (data.ctrl - data.qpos[adr]) - 0.5 * data.qvel[dof]
+    tau = mjr.SERVO_KP * (data.ctrl - data.qpos[adr]) - mjr.SERVO_KD * data.qvel[dof]
     np.testing.assert_allclose(data.actuator_force, np.clip(tau, -limit, limit), atol=1e-9)
 
 
