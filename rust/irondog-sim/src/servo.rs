@@ -103,13 +103,18 @@ impl ServoParams {
 
     /// The shaft torque (N·m) for a target, the shaft angle (rad) and speed (rad/s).
     pub fn torque(&self, target: f64, angle: f64, omega: f64) -> f64 {
+        self.torque_scaled(target, angle, omega, 1.0)
+    }
+
+    /// [`ServoParams::torque`] with the stall torque scaled by `strength`.
+    pub fn torque_scaled(&self, target: f64, angle: f64, omega: f64, strength: f64) -> f64 {
         let mut e = target - angle;
         if self.deadband > 0.0 {
             e = e.signum() * (e.abs() - self.deadband).max(0.0);
         }
         let tau = self.kp * e - self.kd * omega;
         // lo <= hi always (both within [−τs, τs]; beyond 2·ω0 both are the braking −τs·sign ω).
-        let [lo, hi] = self.torque_bounds(omega);
+        let [lo, hi] = self.torque_bounds(omega).map(|b| b * strength);
         if tau.is_nan() { 0.0 } else { tau.clamp(lo, hi) }
     }
 }
@@ -122,6 +127,8 @@ pub struct ServoBank {
     queue: VecDeque<Vec<f64>>,
     /// The targets in effect (rad).
     active: Vec<f64>,
+    /// Stall-torque scale per servo.
+    strength: Vec<f64>,
 }
 
 impl ServoBank {
@@ -141,7 +148,25 @@ impl ServoBank {
             params,
             queue,
             active: initial.to_vec(),
+            strength: vec![1.0; initial.len()],
         })
+    }
+
+    /// Scale each servo's stall torque (the torque bounds; the no-load speed stays).
+    pub fn with_strength(mut self, strength: &[f64]) -> Result<ServoBank> {
+        if strength.len() != self.active.len()
+            || strength.iter().any(|s| !(s.is_finite() && *s > 0.0))
+        {
+            return Err(Error::InvalidParameter {
+                name: "servo strength".to_string(),
+                message: format!(
+                    "expected {} finite values > 0, got {strength:?}",
+                    self.active.len()
+                ),
+            });
+        }
+        self.strength.copy_from_slice(strength);
+        Ok(self)
     }
 
     /// The parameters.
@@ -180,11 +205,11 @@ impl ServoBank {
         }
         if self.params.latency_steps == 0 {
             self.active.copy_from_slice(targets);
-        } else {
-            self.queue.push_back(targets.to_vec());
-            if let Some(next) = self.queue.pop_front() {
-                self.active = next;
-            }
+        } else if let Some(mut next) = self.queue.pop_front() {
+            // Reuse the retired buffer: no allocation per command.
+            std::mem::swap(&mut self.active, &mut next);
+            next.copy_from_slice(targets);
+            self.queue.push_back(next);
         }
         Ok(())
     }
@@ -205,9 +230,9 @@ impl ServoBank {
     /// The torque (N·m) of servo `i` at its shaft angle and speed; `None` if there is no
     /// servo `i`.
     pub fn torque(&self, i: usize, angle: f64, omega: f64) -> Option<f64> {
-        self.active
-            .get(i)
-            .map(|t| self.params.torque(*t, angle, omega))
+        let t = *self.active.get(i)?;
+        let k = self.strength.get(i).copied().unwrap_or(1.0);
+        Some(self.params.torque_scaled(t, angle, omega, k))
     }
 }
 

@@ -2,6 +2,20 @@
 //! model's masses and inertias, foot spheres and femur/tibia boxes against a halfspace ground, and
 //! the servos acting through the six-bar, with the torques computed here every physics step.
 //!
+//! # Ground, contacts and build-time randomization
+//! The ground is one collider ([`Ground`]): the halfspace z = 0, a rapier heightfield built from
+//! a [`Heightfield`] (turned +90° about x, since parry's heightfields are y-up), an inclined
+//! halfspace, or a halfspace on a kinematic body whose rotation follows [`tilt_at`] (set before
+//! every physics step, so contacts see the platform's velocity). On uneven ground the robot is
+//! raised so that no standing foot starts below it. A foot is in contact when a narrow-phase
+//! contact point of its sphere is within [`CONTACT_TOLERANCE`]. Link mass scales (inertias
+//! scale with them), a trunk payload (a point mass at the trunk centre) and per-servo
+//! stall-torque scales are [`WorldParams`] fields, fixed when the world is built; a push
+//! ([`RobotWorld::apply_push`]) adds to the floating root's generalized velocity. Before and
+//! after every physics step the trunk state is checked (finite, |v| < [`MAX_SPEED`],
+//! |ω| < [`MAX_SPIN`]): rapier can panic on NaN, so a bad state is an [`Error::Unstable`]
+//! before it reaches the solver.
+//!
 //! # Frames
 //! World z is up, gravity −z, the ground is the plane z = 0. Each link's body frame is its URDF
 //! link frame: the coxa frame at the hip, the femur frame at (0, side·L1, 0) of the coxa, the tibia
@@ -79,8 +93,31 @@ use irondog_core::names::Leg;
 use irondog_core::sixbar::SixBar;
 use rapier3d::prelude::*;
 
+use std::sync::Arc;
+
+use irondog_core::task::TerrainConfig;
+use rapier3d::parry::utils::Array2;
+
 use crate::error::{Error, Result};
 use crate::servo::{ServoBank, ServoParams};
+use crate::terrain::{Heightfield, slope_height, tilt_at};
+
+/// A foot touches the ground when a contact point of its sphere is closer than this (m).
+pub const CONTACT_TOLERANCE: f64 = 1.0e-3;
+
+/// The ground the robot stands on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ground {
+    /// The plane z = 0 (a halfspace).
+    Flat,
+    /// A heightfield collider (the robot starts on its flat patch at the origin).
+    Rough(Arc<Heightfield>),
+    /// An inclined halfspace through the origin, uphill along +x by `slope_angle`.
+    Slope(TerrainConfig),
+    /// A kinematic platform (a halfspace through the origin) whose roll and pitch follow
+    /// [`tilt_at`], set every physics step.
+    Tilt(TerrainConfig),
+}
 
 /// How the legs are jointed to the trunk.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -127,6 +164,18 @@ pub struct WorldParams {
     pub clearance: f64,
     /// Gravity (m/s², world frame). Default (0, 0, −9.81).
     pub gravity: [f64; 3],
+    /// Mass (and inertia) scale of each link: `[trunk, FR coxa, FR femur, FR tibia, FL coxa,
+    /// …, BL tibia]`. Default all 1.
+    pub mass_scale: [f64; 13],
+    /// A point mass added at the trunk centre (kg). Default 0.
+    pub payload: f64,
+    /// Stall-torque scale of each servo, `JOINT_NAMES` order. Default all 1.
+    pub servo_strength: [f64; 12],
+    /// The ground. Default [`Ground::Flat`].
+    pub ground: Ground,
+    /// Offsets (rad, `JOINT_NAMES` order, each within ±0.2) added to the standing pose at the
+    /// start; the servos hold the offset pose. Default all 0.
+    pub joint_offset: [f64; 12],
 }
 
 impl WorldParams {
@@ -146,6 +195,11 @@ impl WorldParams {
             fixed_trunk: false,
             clearance: 0.0,
             gravity: [0.0, 0.0, -9.81],
+            mass_scale: [1.0; 13],
+            payload: 0.0,
+            servo_strength: [1.0; 12],
+            ground: Ground::Flat,
+            joint_offset: [0.0; 12],
         }
     }
 
@@ -196,6 +250,38 @@ impl WorldParams {
         if self.gravity.iter().any(|g| !g.is_finite()) {
             return bad("gravity", format!("must be finite, got {:?}", self.gravity));
         }
+        if let Some(m) = self
+            .mass_scale
+            .iter()
+            .find(|m| !(m.is_finite() && **m > 0.0))
+        {
+            return bad("mass_scale", format!("must be > 0, got {m}"));
+        }
+        if let Some(o) = self
+            .joint_offset
+            .iter()
+            .find(|o| !(o.is_finite() && o.abs() <= 0.2))
+        {
+            return bad("joint_offset", format!("must be within ±0.2 rad, got {o}"));
+        }
+        if !(self.payload.is_finite() && self.payload >= 0.0) {
+            return bad("payload", format!("must be >= 0, got {}", self.payload));
+        }
+        if let Some(m) = self
+            .servo_strength
+            .iter()
+            .find(|m| !(m.is_finite() && **m > 0.0))
+        {
+            return bad("servo_strength", format!("must be > 0, got {m}"));
+        }
+        if let Ground::Rough(h) = &self.ground
+            && (h.n < 2 || h.heights.len() != h.n * h.n || h.heights.iter().any(|v| !v.is_finite()))
+        {
+            return bad(
+                "ground",
+                "a heightfield needs n >= 2 and n² finite heights".to_string(),
+            );
+        }
         if let Some((f, z)) = self.static_contact_softness
             && !(f.is_finite() && f > 0.0 && z.is_finite() && z >= 0.0)
         {
@@ -215,6 +301,11 @@ impl WorldParams {
 /// and the explicit servo loop unstable at 4 ms in stance; the dominant diagonal keeps the servo
 /// mode at least as heavy as the true rotor.
 pub const KNEE_BLOCK_SCALE: f64 = 1.0 + std::f64::consts::FRAC_1_SQRT_2;
+
+/// The trunk speed (m/s) beyond which the state counts as exploded.
+pub const MAX_SPEED: f32 = 50.0;
+/// The trunk angular speed (rad/s) beyond which the state counts as exploded.
+pub const MAX_SPIN: f32 = 500.0;
 
 /// Collision group of the robot's colliders.
 const ROBOT_GROUP: Group = Group::GROUP_1;
@@ -258,6 +349,9 @@ pub struct RobotWorld {
     soft_bodies: SoftBodySet,
     ccd: CCDSolver,
     trunk: RigidBodyHandle,
+    ground: RigidBodyHandle,
+    ground_collider: ColliderHandle,
+    total_mass: f64,
     joints: [JointInfo; 12],
     armature: [ArmatureSlot; 12],
     feet: [ColliderHandle; 4],
@@ -288,6 +382,31 @@ fn diag(m: &nalgebra::Matrix3<f64>) -> Vector {
     Vector::new(m[(0, 0)] as f32, m[(1, 1)] as f32, m[(2, 2)] as f32)
 }
 
+/// The tilt platform's rotation for a (roll, pitch): `Ry(pitch)·Rx(roll)`.
+fn tilt_rotation(rp: [f64; 2]) -> Rotation {
+    rot(Vector::Y, rp[1]) * rot(Vector::X, rp[0])
+}
+
+/// The ground's height (m) under (x, y); `tilt` is the platform's current rotation
+/// (`None`: level).
+fn ground_height_at(ground: &Ground, tilt: Option<Rotation>, x: f64, y: f64) -> f64 {
+    match ground {
+        Ground::Flat => 0.0,
+        Ground::Rough(h) => h.height_at(x, y),
+        Ground::Slope(cfg) => slope_height(cfg, x),
+        Ground::Tilt(_) => {
+            let Some(r) = tilt else { return 0.0 };
+            let n = r * Vector::Z;
+            let (nx, ny, nz) = (f64::from(n.x), f64::from(n.y), f64::from(n.z));
+            if nz.abs() < 1e-9 {
+                0.0
+            } else {
+                -(nx * x + ny * y) / nz
+            }
+        }
+    }
+}
+
 impl RobotWorld {
     /// Build the world in the standing pose (Table 5) with the lowest foot `params.clearance`
     /// above the ground.
@@ -296,7 +415,14 @@ impl RobotWorld {
         let substeps = params.substeps()?;
         let sixbar = SixBar::new(&model.config)?;
         let c = &model.config;
-        let q0: [[f64; 3]; 4] = Leg::ALL.map(|leg| model.standing_q(leg));
+        let q0: [[f64; 3]; 4] = Leg::ALL.map(|leg| {
+            let mut q = model.standing_q(leg);
+            for (j, v) in q.iter_mut().enumerate() {
+                let [lo, hi] = model.joint_limits(leg, j);
+                *v = (*v + params.joint_offset[3 * leg.index() + j]).clamp(lo, hi);
+            }
+            q
+        });
 
         let mut integration = IntegrationParameters {
             dt: params.dt as f32,
@@ -317,9 +443,14 @@ impl RobotWorld {
         let mut multibody_joints = MultibodyJointSet::new();
 
         // Height: the lowest foot sphere just touches z = 0 (plus the clearance).
-        let feet = kinematics::standing_feet(model);
+        let feet = Leg::ALL.map(|leg| kinematics::leg_fk(model, leg, q0[leg.index()]));
         let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
-        let trunk_z = -lowest + c.legs.foot_radius + params.clearance;
+        // On uneven ground, raise the robot so that no standing foot starts below it.
+        let ground_lift = feet
+            .iter()
+            .map(|f| ground_height_at(&params.ground, None, f.x, f.y))
+            .fold(0.0_f64, f64::max);
+        let trunk_z = -lowest + c.legs.foot_radius + params.clearance + ground_lift;
 
         let robot_groups =
             InteractionGroups::new(ROBOT_GROUP, GROUND_GROUP, InteractionTestMode::And);
@@ -348,9 +479,38 @@ impl RobotWorld {
         };
 
         // Ground.
-        let ground = bodies.insert(RigidBodyBuilder::fixed().build());
-        colliders.insert_with_parent(
-            ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z))
+        let ground_body = match params.ground {
+            Ground::Tilt(_) => RigidBodyBuilder::kinematic_position_based(),
+            _ => RigidBodyBuilder::fixed(),
+        };
+        let ground = bodies.insert(ground_body.build());
+        let ground_shape = match &params.ground {
+            Ground::Flat | Ground::Tilt(_) => {
+                ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z))
+            }
+            Ground::Slope(cfg) => {
+                let (s, c) = cfg.slope_angle.sin_cos();
+                ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::new(
+                    -s as f32, 0.0, c as f32,
+                )))
+            }
+            Ground::Rough(h) => {
+                // parry's heightfield is y-up with rows along z and columns along x; turned
+                // +90° about x, local z is world −y. Row r is world y = half − r·cell.
+                let n = h.n;
+                let mut data = vec![0.0f32; n * n];
+                for col in 0..n {
+                    for row in 0..n {
+                        data[row + col * n] = h.heights[col * n + (n - 1 - row)] as f32;
+                    }
+                }
+                let side = ((n - 1) as f64 * h.cell) as f32;
+                ColliderBuilder::heightfield(Array2::new(n, n, data), Vector::new(side, 1.0, side))
+                    .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+            }
+        };
+        let ground_collider = colliders.insert_with_parent(
+            ground_shape
                 .friction(mu)
                 .collision_groups(ground_groups)
                 .build(),
@@ -364,8 +524,8 @@ impl RobotWorld {
             params.fixed_trunk,
             trunk_pose,
             Vector::ZERO,
-            c.trunk.mass,
-            diag(&model.trunk_inertia()),
+            c.trunk.mass * params.mass_scale[0] + params.payload,
+            diag(&model.trunk_inertia()) * params.mass_scale[0] as f32,
         ));
         let t = &c.trunk;
         colliders.insert_with_parent(
@@ -407,9 +567,10 @@ impl RobotWorld {
             let tibia_pose = femur_pose * Pose::from_parts(anchors[2], rot(axes[2], q[2]));
 
             // Inertias; armature baked into links where the joint is not a multibody DoF.
-            let mut coxa_i = diag(&model.coxa_inertia());
-            let mut femur_i = diag(&model.femur_inertia());
-            let mut tibia_i = diag(&model.tibia_inertia());
+            let ms = |k: usize| params.mass_scale[1 + 3 * leg.index() + k];
+            let mut coxa_i = diag(&model.coxa_inertia()) * ms(0) as f32;
+            let mut femur_i = diag(&model.femur_inertia()) * ms(1) as f32;
+            let mut tibia_i = diag(&model.tibia_inertia()) * ms(2) as f32;
             let knee_arm = {
                 let sv = sixbar.servo_from_knee(s * q[1], q[2])?;
                 let r = sixbar.transmission_ratio(s * q[1], sv)?;
@@ -430,19 +591,25 @@ impl RobotWorld {
                 (s * coxa_com.y) as f32,
                 coxa_com.z as f32,
             );
-            let coxa = bodies.insert(body(false, coxa_pose, coxa_com, c.coxa.mass, coxa_i));
+            let coxa = bodies.insert(body(
+                false,
+                coxa_pose,
+                coxa_com,
+                c.coxa.mass * ms(0),
+                coxa_i,
+            ));
             let femur = bodies.insert(body(
                 false,
                 femur_pose,
                 Vector::new(0.0, 0.0, (-l2 / 2.0) as f32),
-                c.femur.mass,
+                c.femur.mass * ms(1),
                 femur_i,
             ));
             let tibia = bodies.insert(body(
                 false,
                 tibia_pose,
                 Vector::new(0.0, 0.0, (-l3 / 2.0) as f32),
-                c.tibia.mass,
+                c.tibia.mass * ms(2),
                 tibia_i,
             ));
 
@@ -570,6 +737,14 @@ impl RobotWorld {
             message: "expected 4".to_string(),
         })?;
 
+        let total_mass = c.trunk.mass * params.mass_scale[0]
+            + params.payload
+            + (0..4)
+                .map(|l| {
+                    let ms = &params.mass_scale[1 + 3 * l..4 + 3 * l];
+                    c.coxa.mass * ms[0] + c.femur.mass * ms[1] + c.tibia.mass * ms[2]
+                })
+                .sum::<f64>();
         let gravity = Vector::new(
             params.gravity[0] as f32,
             params.gravity[1] as f32,
@@ -578,7 +753,8 @@ impl RobotWorld {
         let mut world = RobotWorld {
             model: model.clone(),
             sixbar,
-            servos: ServoBank::new(params.servo.clone(), &[0.0; 12])?,
+            servos: ServoBank::new(params.servo.clone(), &[0.0; 12])?
+                .with_strength(&params.servo_strength)?,
             params,
             substeps,
             gravity,
@@ -594,6 +770,9 @@ impl RobotWorld {
             soft_bodies: SoftBodySet::new(),
             ccd: CCDSolver::new(),
             trunk,
+            ground,
+            ground_collider,
+            total_mass,
             joints,
             armature,
             feet,
@@ -701,8 +880,14 @@ impl RobotWorld {
         {
             let j = mb.body_jacobian(id.id);
             let v = mb.generalized_velocity();
-            if j.ncols() == v.len() {
-                let t = j * v;
+            if j.ncols() == v.len() && j.nrows() == 6 {
+                // J·v without allocating.
+                let mut t = [0.0f32; 6];
+                for (k, vk) in v.iter().enumerate() {
+                    for (r, tr) in t.iter_mut().enumerate() {
+                        *tr += j[(r, k)] * vk;
+                    }
+                }
                 return (Vector::new(t[0], t[1], t[2]), Vector::new(t[3], t[4], t[5]));
             }
         }
@@ -776,8 +961,34 @@ impl RobotWorld {
         Ok(ratios)
     }
 
+    /// Check the state before a step: rapier can panic on NaN or absurd velocities.
+    fn check_state(&self) -> Result<()> {
+        let (v, w) = self.body_velocity(self.trunk);
+        let p = self.bodies[self.trunk].translation();
+        let mb_ok = self.multibody_joints.multibodies().all(|mb| {
+            mb.generalized_velocity()
+                .iter()
+                .all(|x| x.is_finite() && x.abs() < 1.0e4)
+        });
+        if p.is_finite()
+            && p.length() < 1.0e4
+            && v.is_finite()
+            && w.is_finite()
+            && v.length() < MAX_SPEED
+            && w.length() < MAX_SPIN
+            && mb_ok
+        {
+            Ok(())
+        } else {
+            Err(Error::Unstable {
+                message: format!("trunk at {p:?}, velocity {v:?}, angular velocity {w:?}"),
+            })
+        }
+    }
+
     /// One physics step: servo torques from the current state, then the rapier step.
     pub fn step_physics(&mut self) -> Result<()> {
+        self.check_state()?;
         self.read_joints();
         let ratios = self.read_servos()?;
         let mut tau = self.external_torque;
@@ -814,6 +1025,11 @@ impl RobotWorld {
             self.bodies[j.child].add_torque(axis_w, false);
             self.bodies[j.parent].add_torque(-axis_w, false);
         }
+        if let Ground::Tilt(cfg) = &self.params.ground {
+            let t_next = (self.steps + 1) as f64 * self.params.dt;
+            let r = tilt_rotation(tilt_at(cfg, t_next));
+            self.bodies[self.ground].set_next_kinematic_rotation(r);
+        }
         self.pipeline.step(
             self.gravity,
             &self.integration,
@@ -836,7 +1052,96 @@ impl RobotWorld {
                 message: format!("trunk at {p:?}"),
             });
         }
+        self.check_state()
+    }
+
+    /// Add a horizontal velocity kick (m/s, world frame) to the trunk: to the floating root's
+    /// generalized velocity (a multibody) or the trunk body's velocity.
+    pub fn apply_push(&mut self, dv: [f64; 2]) -> Result<()> {
+        if dv.iter().any(|v| !v.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "push".to_string(),
+                message: format!("must be finite, got {dv:?}"),
+            });
+        }
+        self.add_trunk_velocity([dv[0], dv[1], 0.0]);
         Ok(())
+    }
+
+    /// Add to the trunk's linear velocity, unchecked (tests: corrupting the state on purpose).
+    #[doc(hidden)]
+    pub fn add_trunk_velocity(&mut self, dv: [f64; 3]) {
+        let d = Vector::new(dv[0] as f32, dv[1] as f32, dv[2] as f32);
+        if let Some(id) = self.multibody_joints.rigid_body_link(self.trunk).copied()
+            && let Some(mb) = self.multibody_joints.get_multibody_mut(id.multibody)
+            && id.id == 0
+        {
+            let mut v = mb.generalized_velocity_mut();
+            if v.len() >= 6 {
+                v[0] += d.x;
+                v[1] += d.y;
+                v[2] += d.z;
+            }
+        }
+        let b = &mut self.bodies[self.trunk];
+        let v = b.linvel() + d;
+        b.set_linvel(v, true);
+    }
+
+    /// Which feet touch the ground, leg order: a contact point of the foot sphere within
+    /// [`CONTACT_TOLERANCE`] of the ground, from the narrow phase of the last physics step.
+    pub fn foot_contacts(&self) -> [bool; 4] {
+        let tol = CONTACT_TOLERANCE as f32;
+        self.feet.map(|h| {
+            self.narrow_phase.contact_pairs_with(h).any(|pair| {
+                pair.manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|p| p.dist <= tol))
+            })
+        })
+    }
+
+    /// Velocities of the foot sphere centres (m/s, world frame), leg order.
+    pub fn foot_velocities(&self) -> [[f64; 3]; 4] {
+        self.feet.map(|h| {
+            let Some(parent) = self.colliders[h].parent() else {
+                return [0.0; 3];
+            };
+            let (v, w) = self.body_velocity(parent);
+            let com = self.bodies[parent].center_of_mass();
+            let r = self.colliders[h].translation() - com;
+            let u = v + w.cross(r);
+            [u.x, u.y, u.z].map(f64::from)
+        })
+    }
+
+    /// The ground's height (m) under the world point (x, y), for the current tilt.
+    pub fn ground_height(&self, x: f64, y: f64) -> f64 {
+        let tilt = matches!(self.params.ground, Ground::Tilt(_))
+            .then(|| *self.bodies[self.ground].rotation());
+        ground_height_at(&self.params.ground, tilt, x, y)
+    }
+
+    /// The ground collider's height (m) under (x, y), by a ray cast down from 10 m against
+    /// the collider itself (a check of [`RobotWorld::ground_height`]); `None` if it misses.
+    pub fn cast_ground_height(&self, x: f64, y: f64) -> Option<f64> {
+        use rapier3d::parry::query::Ray;
+        let c = &self.colliders[self.ground_collider];
+        let top = 10.0_f32;
+        let ray = Ray::new(Vector::new(x as f32, y as f32, top), -Vector::Z);
+        let toi = c.shape().cast_ray(c.position(), &ray, 2.0 * top, true)?;
+        Some(f64::from(top - toi))
+    }
+
+    /// The ground platform's rotation as a quaternion (w, x, y, z) (identity but for tilt).
+    pub fn ground_quaternion(&self) -> [f64; 4] {
+        let r = self.bodies[self.ground].rotation();
+        [r.w, r.x, r.y, r.z].map(f64::from)
+    }
+
+    /// The robot's total mass (kg): every link as built (mass scales and payload included).
+    pub fn total_mass(&self) -> f64 {
+        self.total_mass
     }
 
     /// Coxa J and femur J + (1 + 1/√2)·J (femur servo + the tibia servo's rotor, see the module doc).

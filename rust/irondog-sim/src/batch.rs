@@ -1,0 +1,257 @@
+//! Many episodes at once ([`BatchSim`]): N [`Env`]s stepped in parallel by rayon on a private
+//! thread pool, writing into flat, preallocated buffers. Env i is seeded with `seed + i`, so
+//! its rollout does not depend on N or the thread count. No auto-reset here: the caller resets
+//! the envs it chooses ([`BatchSim::reset_subset`]).
+
+use irondog_core::RobotModel;
+use irondog_core::task::OBS_SIZE;
+use rayon::prelude::*;
+
+use crate::env::{Env, EnvOptions, N_REWARD_TERMS, StepInfo};
+use crate::error::{Error, Result};
+
+/// The number of action components per env.
+pub const ACTION_SIZE: usize = 12;
+
+/// N envs and their output buffers.
+pub struct BatchSim {
+    envs: Vec<Env>,
+    pool: rayon::ThreadPool,
+    obs: Vec<f32>,
+    reward: Vec<f32>,
+    reward_terms: Vec<f32>,
+    terminated: Vec<u8>,
+    truncated: Vec<u8>,
+    sim_unstable: Vec<u8>,
+    infos: Vec<StepInfo>,
+}
+
+fn bad(name: &str, message: String) -> Error {
+    Error::InvalidParameter {
+        name: name.to_string(),
+        message,
+    }
+}
+
+impl BatchSim {
+    /// `num_envs` envs of one model and options, on a pool of `num_threads` threads (0: all
+    /// cores). Call [`BatchSim::reset`] before stepping.
+    pub fn new(
+        model: &RobotModel,
+        opts: EnvOptions,
+        num_envs: usize,
+        num_threads: usize,
+    ) -> Result<BatchSim> {
+        if num_envs == 0 {
+            return Err(bad("num_envs", "must be >= 1, got 0".to_string()));
+        }
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(num_threads)
+            .thread_name(|i| format!("irondog-sim-{i}"))
+            .build()
+            .map_err(|e| bad("num_threads", e.to_string()))?;
+        let envs = (0..num_envs)
+            .map(|_| Env::new(model, opts.clone()))
+            .collect::<Result<Vec<_>>>()?;
+        Ok(BatchSim {
+            envs,
+            pool,
+            obs: vec![0.0; num_envs * OBS_SIZE],
+            reward: vec![0.0; num_envs],
+            reward_terms: vec![0.0; num_envs * N_REWARD_TERMS],
+            terminated: vec![0; num_envs],
+            truncated: vec![0; num_envs],
+            sim_unstable: vec![0; num_envs],
+            infos: vec![StepInfo::default(); num_envs],
+        })
+    }
+
+    /// The number of envs.
+    pub fn num_envs(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// The pool's thread count.
+    pub fn num_threads(&self) -> usize {
+        self.pool.current_num_threads()
+    }
+
+    /// Env `i`.
+    pub fn env(&self, i: usize) -> Option<&Env> {
+        self.envs.get(i)
+    }
+
+    /// Env `i`, mutable (tests and perturbations).
+    pub fn env_mut(&mut self, i: usize) -> Option<&mut Env> {
+        self.envs.get_mut(i)
+    }
+
+    /// Reset every env, env i with `seed + i` (wrapping); the observations are in
+    /// [`BatchSim::observations`] and the step outputs are cleared.
+    pub fn reset(&mut self, seed: u64) -> Result<()> {
+        let seeds: Vec<Option<u64>> = (0..self.envs.len())
+            .map(|i| Some(seed.wrapping_add(i as u64)))
+            .collect();
+        self.reset_with(&seeds)
+    }
+
+    /// Reset the envs `indices` with `seeds` (one each, no index twice); the others keep
+    /// running untouched.
+    pub fn reset_subset(&mut self, indices: &[usize], seeds: &[u64]) -> Result<()> {
+        if indices.len() != seeds.len() {
+            return Err(bad(
+                "seeds",
+                format!("expected {} seeds, got {}", indices.len(), seeds.len()),
+            ));
+        }
+        let mut per_env: Vec<Option<u64>> = vec![None; self.envs.len()];
+        for (&i, &s) in indices.iter().zip(seeds) {
+            let slot = per_env.get_mut(i).ok_or_else(|| {
+                bad(
+                    "indices",
+                    format!("index {i} out of range for {} envs", self.envs.len()),
+                )
+            })?;
+            if slot.is_some() {
+                return Err(bad("indices", format!("index {i} given twice")));
+            }
+            *slot = Some(s);
+        }
+        self.reset_with(&per_env)
+    }
+
+    fn reset_with(&mut self, seeds: &[Option<u64>]) -> Result<()> {
+        let BatchSim {
+            envs,
+            pool,
+            obs,
+            reward,
+            reward_terms,
+            terminated,
+            truncated,
+            sim_unstable,
+            infos,
+        } = self;
+        pool.install(|| {
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(OBS_SIZE))
+                .zip(seeds.par_iter())
+                .try_for_each(|((e, o), s)| {
+                    if let Some(s) = s {
+                        e.reset(*s)?;
+                        o.copy_from_slice(e.observation());
+                    }
+                    Ok::<(), Error>(())
+                })
+        })?;
+        for (i, s) in seeds.iter().enumerate() {
+            if s.is_some() {
+                reward[i] = 0.0;
+                reward_terms[i * N_REWARD_TERMS..(i + 1) * N_REWARD_TERMS].fill(0.0);
+                terminated[i] = 0;
+                truncated[i] = 0;
+                sim_unstable[i] = 0;
+                infos[i] = StepInfo::default();
+            }
+        }
+        Ok(())
+    }
+
+    /// Step every env with its action: `actions` holds N × 12 floats, env-major. Writes the
+    /// observations, rewards, reward terms and flags. Errors (before anything is stepped) for a
+    /// wrong length, a non-finite action or an env that was never reset.
+    pub fn step(&mut self, actions: &[f32]) -> Result<()> {
+        let n = self.envs.len();
+        if actions.len() != n * ACTION_SIZE {
+            return Err(bad(
+                "actions",
+                format!(
+                    "expected {n} × {ACTION_SIZE} = {} floats, got {}",
+                    n * ACTION_SIZE,
+                    actions.len()
+                ),
+            ));
+        }
+        if let Some(i) = actions.iter().position(|a| !a.is_finite()) {
+            return Err(bad(
+                "actions",
+                format!(
+                    "env {} action[{}] is not finite: {}",
+                    i / ACTION_SIZE,
+                    i % ACTION_SIZE,
+                    actions[i]
+                ),
+            ));
+        }
+        if let Some(i) = self.envs.iter().position(|e| e.world().is_none()) {
+            return Err(bad("env", format!("env {i} was never reset")));
+        }
+        let BatchSim {
+            envs,
+            pool,
+            obs,
+            reward_terms,
+            infos,
+            ..
+        } = self;
+        pool.install(|| {
+            envs.par_iter_mut()
+                .zip(obs.par_chunks_mut(OBS_SIZE))
+                .zip(reward_terms.par_chunks_mut(N_REWARD_TERMS))
+                .zip(actions.par_chunks(ACTION_SIZE))
+                .zip(infos.par_iter_mut())
+                .try_for_each(|((((e, o), t), a), info)| {
+                    let a: &[f32; ACTION_SIZE] = a
+                        .try_into()
+                        .map_err(|_| bad("actions", "a chunk of 12".to_string()))?;
+                    let t: &mut [f32; N_REWARD_TERMS] = t
+                        .try_into()
+                        .map_err(|_| bad("reward terms", "a chunk of 8".to_string()))?;
+                    *info = e.step(a, o, t)?;
+                    Ok::<(), Error>(())
+                })
+        })?;
+        for (i, info) in self.infos.iter().enumerate() {
+            self.reward[i] = info.reward;
+            self.terminated[i] = u8::from(info.terminated);
+            self.truncated[i] = u8::from(info.truncated);
+            self.sim_unstable[i] = u8::from(info.sim_unstable);
+        }
+        Ok(())
+    }
+
+    /// Observations, N × `OBS_SIZE`, env-major.
+    pub fn observations(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Rewards of the last step, N.
+    pub fn rewards(&self) -> &[f32] {
+        &self.reward
+    }
+
+    /// Reward terms of the last step, N × 8 (`REWARD_TERMS` order).
+    pub fn reward_terms(&self) -> &[f32] {
+        &self.reward_terms
+    }
+
+    /// Terminated flags (0 or 1) of the last step, N.
+    pub fn terminated(&self) -> &[u8] {
+        &self.terminated
+    }
+
+    /// Truncated flags (0 or 1) of the last step, N.
+    pub fn truncated(&self) -> &[u8] {
+        &self.truncated
+    }
+
+    /// Unstable-simulation flags (0 or 1) of the last step, N.
+    pub fn sim_unstable(&self) -> &[u8] {
+        &self.sim_unstable
+    }
+
+    /// Each env's [`StepInfo`] of the last step (x velocity, distance, roll, pitch, …).
+    pub fn infos(&self) -> &[StepInfo] {
+        &self.infos
+    }
+}

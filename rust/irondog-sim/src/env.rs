@@ -1,0 +1,484 @@
+//! One robot episode ([`Env`]): reset from a seed (world, command, sensor biases,
+//! randomization), then control steps of action → joint targets → physics → sensors →
+//! observation, reward terms and termination. A numerical blow-up ends the episode with
+//! `sim_unstable`; it never panics.
+
+use std::sync::Arc;
+
+use irondog_core::RobotModel;
+use irondog_core::gait::{Command, Gait, Pattern};
+use irondog_core::kinematics;
+use irondog_core::task::{OBS_SIZE, TaskConfig};
+use nalgebra::{Quaternion, UnitQuaternion, Vector3};
+
+use crate::error::{Error, Result};
+use crate::randomize::{self, Episode};
+use crate::rng::Rng;
+use crate::sensors::Sensors;
+use crate::task::{
+    self, ActionMode, TaskState, fallen, joint_targets, reward_terms, roll_pitch_yaw,
+    sample_command, write_observation,
+};
+use crate::terrain::{Heightfield, TerrainKind};
+use crate::world::{Ground, RobotWorld, WorldParams};
+
+/// The number of reward terms (`REWARD_TERMS`).
+pub const N_REWARD_TERMS: usize = 8;
+
+/// How an [`Env`] is set up.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvOptions {
+    /// How actions become joint targets. Default [`ActionMode::ResidualFoot`].
+    pub action_mode: ActionMode,
+    /// The terrain. Default [`TerrainKind::Flat`].
+    pub terrain: TerrainKind,
+    /// The gait pattern of the baseline. Default [`Pattern::Trot`].
+    pub pattern: Pattern,
+    /// The gait preset (`"default"` or `"paper"`). Default `"default"`.
+    pub gait_preset: String,
+    /// The world's parameters before the episode's randomization (friction, masses, servo
+    /// strength, latency and ground are set per episode); `None`: `WorldParams::new(model)`.
+    pub world: Option<WorldParams>,
+    /// Uniform noise bound on the initial joint angles (rad). Default 0.02.
+    pub joint_noise: f64,
+}
+
+impl Default for EnvOptions {
+    fn default() -> Self {
+        EnvOptions {
+            action_mode: ActionMode::ResidualFoot,
+            terrain: TerrainKind::Flat,
+            pattern: Pattern::Trot,
+            gait_preset: "default".to_string(),
+            world: None,
+            joint_noise: 0.02,
+        }
+    }
+}
+
+/// What one control step reports besides the observation and reward terms.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct StepInfo {
+    /// The reward: the sum of the reward terms.
+    pub reward: f32,
+    /// The episode ended (a fall, or an unstable simulation).
+    pub terminated: bool,
+    /// The episode reached `max_episode_steps` without terminating.
+    pub truncated: bool,
+    /// The simulation blew up (NaN or exploded state); `terminated` is set too.
+    pub sim_unstable: bool,
+    /// Trunk forward velocity, world x (m/s).
+    pub x_velocity: f64,
+    /// Trunk x displacement since the reset (m).
+    pub distance: f64,
+    /// Trunk roll (rad), true state.
+    pub roll: f64,
+    /// Trunk pitch (rad), true state.
+    pub pitch: f64,
+    /// Legs whose targets were clamped to the workspace or joint limits this step.
+    pub clamped: u32,
+}
+
+/// One robot episode.
+pub struct Env {
+    model: RobotModel,
+    cfg: TaskConfig,
+    gait: Gait,
+    opts: EnvOptions,
+    base: WorldParams,
+    standing_height: f64,
+    world: Option<RobotWorld>,
+    rng: Rng,
+    command: Command,
+    sensors: Sensors,
+    episode: Option<Episode>,
+    steps: u32,
+    prev_action: [f64; 12],
+    prev_linvel: Vector3<f64>,
+    x0: f64,
+    obs: [f32; OBS_SIZE],
+    unstable: bool,
+    corrupt_next: bool,
+}
+
+fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+impl Env {
+    /// An env for a robot model. Call [`Env::reset`] before stepping.
+    pub fn new(model: &RobotModel, opts: EnvOptions) -> Result<Env> {
+        let cfg = model.config.task.clone();
+        cfg.validate()?;
+        let gait = Gait::from_model(model, &opts.gait_preset)?;
+        if !(opts.joint_noise.is_finite() && (0.0..=0.2).contains(&opts.joint_noise)) {
+            return Err(Error::InvalidParameter {
+                name: "joint_noise".to_string(),
+                message: format!("must be in [0, 0.2] rad, got {}", opts.joint_noise),
+            });
+        }
+        let mut base = opts
+            .world
+            .clone()
+            .unwrap_or_else(|| WorldParams::new(model));
+        base.control_dt = cfg.control_dt;
+        base.validate()?;
+        let feet = kinematics::standing_feet(model);
+        let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
+        let standing_height = -lowest + model.config.legs.foot_radius;
+        let mut rng = Rng::new(0);
+        let sensors = Sensors::new_episode(&cfg.sensors, &mut rng);
+        Ok(Env {
+            model: model.clone(),
+            cfg,
+            gait,
+            opts,
+            base,
+            standing_height,
+            world: None,
+            rng,
+            command: Command::ZERO,
+            sensors,
+            episode: None,
+            steps: 0,
+            prev_action: [0.0; 12],
+            prev_linvel: Vector3::zeros(),
+            x0: 0.0,
+            obs: [0.0; OBS_SIZE],
+            unstable: false,
+            corrupt_next: false,
+        })
+    }
+
+    /// Start an episode from `seed`: the command, the sensor biases, the randomization draw,
+    /// the terrain (rough: a heightfield of a seed drawn here), the world in the standing pose
+    /// with seeded joint noise, and the first observation ([`Env::observation`]).
+    pub fn reset(&mut self, seed: u64) -> Result<()> {
+        let mut rng = Rng::new(seed);
+        let command = sample_command(&self.cfg.commands, &mut rng);
+        let sensors = Sensors::new_episode(&self.cfg.sensors, &mut rng);
+        let episode = Episode::draw(&self.cfg.randomization, &mut rng);
+        let mut p = self.base.clone();
+        p.friction = episode.friction;
+        p.mass_scale = episode.mass_scale;
+        p.payload = episode.payload;
+        p.servo_strength = episode.servo_strength;
+        p.servo.latency_steps = episode.latency as usize;
+        p.ground = match self.opts.terrain {
+            TerrainKind::Flat => Ground::Flat,
+            TerrainKind::Rough => Ground::Rough(Arc::new(Heightfield::rough(
+                &self.cfg.terrain,
+                rng.next_u64(),
+            ))),
+            TerrainKind::Slope => Ground::Slope(self.cfg.terrain.clone()),
+            TerrainKind::Tilt => Ground::Tilt(self.cfg.terrain.clone()),
+        };
+        let noise = self.opts.joint_noise;
+        p.joint_offset = std::array::from_fn(|_| rng.range(-noise, noise));
+        let world = RobotWorld::new(&self.model, p)?;
+        self.x0 = world.trunk_position()[0];
+        self.prev_linvel = v3(world.trunk_linvel());
+        self.world = Some(world);
+        self.rng = rng;
+        self.command = command;
+        self.sensors = sensors;
+        self.episode = Some(episode);
+        self.steps = 0;
+        self.prev_action = [0.0; 12];
+        self.unstable = false;
+        self.corrupt_next = false;
+        let state = self.state()?;
+        let mut obs = [0.0f32; OBS_SIZE];
+        self.observe(&state, &Vector3::zeros(), &mut obs)?;
+        self.obs = obs;
+        Ok(())
+    }
+
+    /// The robot model.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// The task settings.
+    pub fn task_config(&self) -> &TaskConfig {
+        &self.cfg
+    }
+
+    /// The options.
+    pub fn options(&self) -> &EnvOptions {
+        &self.opts
+    }
+
+    /// The control step (s).
+    pub fn dt(&self) -> f64 {
+        self.cfg.control_dt
+    }
+
+    /// The physics step (s).
+    pub fn physics_dt(&self) -> f64 {
+        self.base.dt
+    }
+
+    /// The episode's command.
+    pub fn command(&self) -> Command {
+        self.command
+    }
+
+    /// The episode's randomization draw (`None` before the first reset).
+    pub fn episode(&self) -> Option<&Episode> {
+        self.episode.as_ref()
+    }
+
+    /// Control steps since the reset.
+    pub fn steps(&self) -> u32 {
+        self.steps
+    }
+
+    /// The gait time (s) of the next step.
+    pub fn time(&self) -> f64 {
+        f64::from(self.steps) * self.cfg.control_dt
+    }
+
+    /// The world (`None` before the first reset).
+    pub fn world(&self) -> Option<&RobotWorld> {
+        self.world.as_ref()
+    }
+
+    /// The world, mutable (tests and perturbations).
+    pub fn world_mut(&mut self) -> Option<&mut RobotWorld> {
+        self.world.as_mut()
+    }
+
+    /// The latest observation: the reset's, or the last step's.
+    pub fn observation(&self) -> &[f32; OBS_SIZE] {
+        &self.obs
+    }
+
+    /// Test hook: the next step commands a NaN joint target (it must end the episode with
+    /// `sim_unstable`).
+    #[doc(hidden)]
+    pub fn corrupt_next_step(&mut self) {
+        self.corrupt_next = true;
+    }
+
+    /// The joint targets (rad) that `action` gives at the next step, and the clamped legs.
+    pub fn targets_for(&self, action: &[f64; 12]) -> Result<([f64; 12], u32)> {
+        joint_targets(
+            &self.model,
+            &self.gait,
+            self.opts.pattern,
+            &self.command,
+            self.time(),
+            self.opts.action_mode,
+            action,
+            &self.cfg.action,
+        )
+    }
+
+    /// The baseline's joint targets (rad) at the next step.
+    pub fn baseline_targets(&self) -> Result<[f64; 12]> {
+        task::baseline_targets(
+            &self.model,
+            &self.gait,
+            self.opts.pattern,
+            &self.command,
+            self.time(),
+        )
+        .map(|(q, _)| q)
+    }
+
+    fn state(&self) -> Result<TaskState> {
+        let w = self.world.as_ref().ok_or_else(not_reset)?;
+        let [qw, qx, qy, qz] = w.trunk_quaternion();
+        let p = v3(w.trunk_position());
+        let fv = w.foot_velocities();
+        Ok(TaskState {
+            trunk_position: p,
+            trunk_rotation: UnitQuaternion::new_normalize(Quaternion::new(qw, qx, qy, qz)),
+            trunk_linvel: v3(w.trunk_linvel()),
+            trunk_angvel: v3(w.trunk_angvel()),
+            servo_torque: w.servo_torques(),
+            servo_velocity: w.servo_velocities(),
+            foot_contact: w.foot_contacts(),
+            foot_velocity: fv.map(v3),
+            ground_height: w.ground_height(p.x, p.y),
+        })
+    }
+
+    fn observe(&mut self, state: &TaskState, accel: &Vector3<f64>, out: &mut [f32]) -> Result<()> {
+        let w = self.world.as_ref().ok_or_else(not_reset)?;
+        let readings = self.sensors.read(
+            &self.cfg.sensors,
+            &mut self.rng,
+            state,
+            accel,
+            &w.servo_angles(),
+            &w.servo_velocities(),
+        );
+        let phase = self.gait.phase(self.time(), self.opts.pattern)?;
+        write_observation(out, &readings, &self.prev_action, &phase, &self.command)
+    }
+
+    /// One control step. `obs_out` (`OBS_SIZE` floats) receives the next observation and
+    /// `reward_terms_out` the weighted reward terms (`REWARD_TERMS` order). Errors only for
+    /// bad arguments (a buffer of the wrong size, a non-finite action) or before the first
+    /// reset; a blow-up of the simulation is reported in the [`StepInfo`] (`sim_unstable`,
+    /// zeroed outputs), and further steps report it again until the next reset.
+    pub fn step(
+        &mut self,
+        action: &[f32; 12],
+        obs_out: &mut [f32],
+        reward_terms_out: &mut [f32; N_REWARD_TERMS],
+    ) -> Result<StepInfo> {
+        if obs_out.len() != OBS_SIZE {
+            return Err(Error::InvalidParameter {
+                name: "observation buffer".to_string(),
+                message: format!("expected {OBS_SIZE} floats, got {}", obs_out.len()),
+            });
+        }
+        if self.world.is_none() {
+            return Err(not_reset());
+        }
+        let a64 = action.map(f64::from);
+        if let Some(i) = a64.iter().position(|a| !a.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: format!("action[{i}]"),
+                message: format!("expected a finite number, got {}", a64[i]),
+            });
+        }
+        if self.unstable {
+            return Ok(self.unstable_step(obs_out, reward_terms_out));
+        }
+        // A panic inside the physics engine is an unstable simulation too; the world is
+        // rebuilt at the next reset and never stepped again before it.
+        let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.step_inner(&a64, obs_out, reward_terms_out)
+        }));
+        match result {
+            Ok(Ok(info)) => Ok(info),
+            Ok(Err(_)) | Err(_) => {
+                self.unstable = true;
+                Ok(self.unstable_step(obs_out, reward_terms_out))
+            }
+        }
+    }
+
+    fn unstable_step(
+        &mut self,
+        obs_out: &mut [f32],
+        reward_terms_out: &mut [f32; N_REWARD_TERMS],
+    ) -> StepInfo {
+        obs_out.fill(0.0);
+        self.obs.fill(0.0);
+        reward_terms_out.fill(0.0);
+        self.steps = self.steps.saturating_add(1);
+        StepInfo {
+            terminated: true,
+            sim_unstable: true,
+            ..StepInfo::default()
+        }
+    }
+
+    fn step_inner(
+        &mut self,
+        action: &[f64; 12],
+        obs_out: &mut [f32],
+        reward_terms_out: &mut [f32; N_REWARD_TERMS],
+    ) -> Result<StepInfo> {
+        let a = action.map(|v| v.clamp(-1.0, 1.0));
+        let (mut q, clamped) = self.targets_for(&a)?;
+        if self.corrupt_next {
+            self.corrupt_next = false;
+            q[0] = f64::NAN;
+        }
+        let push = randomize::push(&self.cfg.randomization, &mut self.rng, self.cfg.control_dt);
+        let w = self.world.as_mut().ok_or_else(not_reset)?;
+        w.command_joints(&q).map_err(|e| Error::Unstable {
+            message: e.to_string(),
+        })?;
+        if let Some(dv) = push {
+            w.apply_push(dv)?;
+        }
+        w.step_control()?;
+        self.steps += 1;
+        let state = self.state()?;
+        check_state(&state)?;
+        let accel = (state.trunk_linvel - self.prev_linvel) / self.cfg.control_dt;
+        self.prev_linvel = state.trunk_linvel;
+        let terms = reward_terms(
+            &self.cfg,
+            &state,
+            &self.command,
+            &a,
+            &self.prev_action,
+            self.standing_height,
+        );
+        self.prev_action = a;
+        let mut obs = [0.0f32; OBS_SIZE];
+        self.observe(&state, &accel, &mut obs)?;
+        if obs.iter().any(|v| !v.is_finite()) || terms.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Unstable {
+                message: "a non-finite observation or reward".to_string(),
+            });
+        }
+        let terminated = fallen(&self.cfg, &state);
+        let mut reward = 0.0f32;
+        for (i, (out, t)) in reward_terms_out.iter_mut().zip(terms).enumerate() {
+            // The alive bonus is earned only by steps that do not end in a fall.
+            *out = if terminated && i == N_REWARD_TERMS - 1 {
+                0.0
+            } else {
+                t as f32
+            };
+            reward += *out;
+        }
+        obs_out.copy_from_slice(&obs);
+        self.obs = obs;
+        let [roll, pitch, _] = roll_pitch_yaw(&state.trunk_rotation);
+        Ok(StepInfo {
+            reward,
+            terminated,
+            truncated: !terminated && self.steps >= self.cfg.max_episode_steps,
+            sim_unstable: false,
+            x_velocity: state.trunk_linvel.x,
+            distance: state.trunk_position.x - self.x0,
+            roll,
+            pitch,
+            clamped,
+        })
+    }
+}
+
+fn not_reset() -> Error {
+    Error::InvalidParameter {
+        name: "env".to_string(),
+        message: "call reset before step".to_string(),
+    }
+}
+
+/// Every value finite and within the physically meaningful region.
+fn check_state(s: &TaskState) -> Result<()> {
+    let finite = s.trunk_position.iter().all(|v| v.is_finite())
+        && s.trunk_rotation.coords.iter().all(|v| v.is_finite())
+        && s.trunk_linvel.iter().all(|v| v.is_finite())
+        && s.trunk_angvel.iter().all(|v| v.is_finite())
+        && s.servo_torque.iter().all(|v| v.is_finite())
+        && s.servo_velocity.iter().all(|v| v.is_finite())
+        && s.foot_velocity
+            .iter()
+            .all(|v| v.iter().all(|x| x.is_finite()))
+        && s.ground_height.is_finite();
+    let bounded = s.trunk_position.norm() < 1.0e4
+        && s.trunk_linvel.norm() < f64::from(crate::world::MAX_SPEED)
+        && s.trunk_angvel.norm() < f64::from(crate::world::MAX_SPIN);
+    if finite && bounded {
+        Ok(())
+    } else {
+        Err(Error::Unstable {
+            message: format!(
+                "trunk at {:?}, velocity {:?}",
+                s.trunk_position, s.trunk_linvel
+            ),
+        })
+    }
+}

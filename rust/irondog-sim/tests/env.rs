@@ -1,0 +1,221 @@
+//! One robot episode: the baseline action, the reward terms, determinism, termination,
+//! truncation and recovery from a corrupted state. Short rollouts (debug builds).
+
+use irondog_core::task::OBS_SIZE;
+use irondog_core::{RobotConfig, RobotModel};
+use irondog_sim::rng::Rng;
+use irondog_sim::task::ActionMode;
+use irondog_sim::terrain::TerrainKind;
+use irondog_sim::{Env, EnvOptions, Result, StepInfo};
+
+fn env(mode: ActionMode, terrain: TerrainKind) -> Result<Env> {
+    Env::new(
+        &RobotModel::default(),
+        EnvOptions {
+            action_mode: mode,
+            terrain,
+            ..EnvOptions::default()
+        },
+    )
+}
+
+fn random_action(rng: &mut Rng, scale: f64) -> [f32; 12] {
+    std::array::from_fn(|_| (scale * rng.range(-1.0, 1.0)) as f32)
+}
+
+struct Rollout {
+    obs: Vec<u32>,
+    rewards: Vec<u32>,
+    state: Vec<u32>,
+    infos: Vec<StepInfo>,
+}
+
+fn rollout(e: &mut Env, seed: u64, steps: usize) -> Result<Rollout> {
+    e.reset(seed)?;
+    let mut rng = Rng::new(seed ^ 0xA5A5);
+    let mut out = Rollout {
+        obs: e.observation().iter().map(|v| v.to_bits()).collect(),
+        rewards: Vec::new(),
+        state: Vec::new(),
+        infos: Vec::new(),
+    };
+    let mut obs = [0.0f32; OBS_SIZE];
+    let mut terms = [0.0f32; 8];
+    for _ in 0..steps {
+        let a = random_action(&mut rng, 0.3);
+        let info = e.step(&a, &mut obs, &mut terms)?;
+        out.obs.extend(obs.iter().map(|v| v.to_bits()));
+        out.rewards.push(info.reward.to_bits());
+        out.rewards.extend(terms.iter().map(|v| v.to_bits()));
+        out.infos.push(info);
+    }
+    if let Some(w) = e.world() {
+        out.state = w.state_bits();
+    }
+    Ok(out)
+}
+
+#[test]
+fn zero_residual_action_is_the_baseline_trot() -> Result<()> {
+    for mode in [ActionMode::ResidualFoot, ActionMode::ResidualJoint] {
+        let mut e = env(mode, TerrainKind::Flat)?;
+        e.reset(3)?;
+        let mut obs = [0.0f32; OBS_SIZE];
+        let mut terms = [0.0f32; 8];
+        for _ in 0..10 {
+            let (q, clamped) = e.targets_for(&[0.0; 12])?;
+            assert_eq!(q, e.baseline_targets()?, "{mode:?} at step {}", e.steps());
+            assert_eq!(clamped, 0);
+            let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+            assert!(!info.terminated && !info.sim_unstable, "{info:?}");
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn reward_is_the_sum_of_its_terms_and_the_observation_is_finite() -> Result<()> {
+    let mut e = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
+    let r = rollout(&mut e, 11, 15)?;
+    assert_eq!(r.obs.len(), 16 * OBS_SIZE);
+    for (k, info) in r.infos.iter().enumerate() {
+        let terms: Vec<f32> = r.rewards[9 * k + 1..9 * k + 9]
+            .iter()
+            .map(|b| f32::from_bits(*b))
+            .collect();
+        let sum: f32 = terms.iter().sum();
+        assert_eq!(info.reward.to_bits(), sum.to_bits(), "step {k}");
+        assert!(terms[7] > 0.0, "alive while standing");
+        assert!(!info.terminated && !info.truncated);
+        assert!(info.roll.abs() < 0.3 && info.pitch.abs() < 0.3);
+    }
+    assert!(r.obs.iter().all(|b| f32::from_bits(*b).is_finite()));
+    // The command sits at the end of the observation (default: vx = 0.15).
+    let obs0: Vec<f32> = r.obs[..OBS_SIZE]
+        .iter()
+        .map(|b| f32::from_bits(*b))
+        .collect();
+    assert!((obs0[OBS_SIZE - 3] - 0.15).abs() < 1e-6);
+    // The accelerometer reads about +g on z at rest.
+    assert!((obs0[7] - 9.81).abs() < 0.5, "{}", obs0[7]);
+    Ok(())
+}
+
+#[test]
+fn the_same_seed_gives_a_bit_identical_rollout() -> Result<()> {
+    let mut a = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
+    let mut b = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
+    let ra = rollout(&mut a, 5, 12)?;
+    // b first runs another episode: a reset leaves no trace of the previous one.
+    rollout(&mut b, 9, 4)?;
+    let rb = rollout(&mut b, 5, 12)?;
+    assert_eq!(ra.obs, rb.obs);
+    assert_eq!(ra.rewards, rb.rewards);
+    assert_eq!(ra.state, rb.state);
+    let rc = rollout(&mut b, 6, 12)?;
+    assert_ne!(ra.obs, rc.obs, "another seed, another episode");
+    Ok(())
+}
+
+#[test]
+fn a_corrupted_state_ends_the_episode_as_unstable() -> Result<()> {
+    let mut e = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
+    let mut obs = [0.0f32; OBS_SIZE];
+    let mut terms = [0.0f32; 8];
+    // A NaN joint target.
+    e.reset(1)?;
+    e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    e.corrupt_next_step();
+    let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    assert!(info.sim_unstable && info.terminated, "{info:?}");
+    assert!(obs.iter().all(|v| *v == 0.0) && terms.iter().all(|v| *v == 0.0));
+    let again = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    assert!(again.sim_unstable, "stays unstable until the reset");
+    // An exploded trunk velocity.
+    e.reset(1)?;
+    if let Some(w) = e.world_mut() {
+        w.add_trunk_velocity([1.0e9, 0.0, 0.0]);
+    }
+    let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    assert!(info.sim_unstable && info.terminated, "{info:?}");
+    // A NaN velocity.
+    e.reset(1)?;
+    if let Some(w) = e.world_mut() {
+        w.add_trunk_velocity([f64::NAN, 0.0, 0.0]);
+    }
+    let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    assert!(info.sim_unstable && info.terminated, "{info:?}");
+    // A reset recovers.
+    e.reset(1)?;
+    let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+    assert!(!info.sim_unstable && !info.terminated, "{info:?}");
+    Ok(())
+}
+
+#[test]
+fn bad_arguments_are_errors() -> Result<()> {
+    let mut e = env(ActionMode::Joint, TerrainKind::Flat)?;
+    let mut obs = [0.0f32; OBS_SIZE];
+    let mut terms = [0.0f32; 8];
+    assert!(
+        e.step(&[0.0; 12], &mut obs, &mut terms).is_err(),
+        "before reset"
+    );
+    e.reset(0)?;
+    assert!(e.step(&[0.0; 12], &mut obs[..10], &mut terms).is_err());
+    let mut a = [0.0f32; 12];
+    a[4] = f32::NAN;
+    assert!(e.step(&a, &mut obs, &mut terms).is_err());
+    Ok(())
+}
+
+#[test]
+fn truncation_and_falls() -> Result<()> {
+    let mut cfg = RobotConfig::iron_dog_mini();
+    cfg.task.max_episode_steps = 3;
+    let m = RobotModel::new(cfg);
+    let mut e = Env::new(&m, EnvOptions::default())?;
+    e.reset(2)?;
+    let mut obs = [0.0f32; OBS_SIZE];
+    let mut terms = [0.0f32; 8];
+    let infos: Vec<StepInfo> = (0..3)
+        .map(|_| e.step(&[0.0; 12], &mut obs, &mut terms))
+        .collect::<Result<_>>()?;
+    assert_eq!(
+        infos.iter().map(|i| i.truncated).collect::<Vec<_>>(),
+        [false, false, true]
+    );
+    // Joint mode, every joint at its lower limit: the robot collapses.
+    let mut e = env(ActionMode::Joint, TerrainKind::Flat)?;
+    e.reset(2)?;
+    let mut fell = false;
+    for _ in 0..50 {
+        let info = e.step(
+            &[
+                -1.0, 1.0, 1.0, -1.0, -1.0, 1.0, -1.0, 1.0, 1.0, -1.0, -1.0, 1.0,
+            ],
+            &mut obs,
+            &mut terms,
+        )?;
+        assert!(!info.sim_unstable);
+        if info.terminated {
+            fell = true;
+            assert_eq!(terms[7], 0.0, "no alive bonus for the fall");
+            break;
+        }
+    }
+    assert!(fell, "the robot fell");
+    Ok(())
+}
+
+#[test]
+fn every_terrain_runs() -> Result<()> {
+    for t in [TerrainKind::Rough, TerrainKind::Slope, TerrainKind::Tilt] {
+        let mut e = env(ActionMode::ResidualFoot, t)?;
+        let r = rollout(&mut e, 4, 5)?;
+        for info in &r.infos {
+            assert!(!info.terminated && !info.sim_unstable, "{t:?}: {info:?}");
+        }
+    }
+    Ok(())
+}
