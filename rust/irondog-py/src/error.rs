@@ -10,6 +10,9 @@ pub enum Error {
     /// An error of the core crate.
     #[error(transparent)]
     Core(#[from] irondog_core::Error),
+    /// An error of the simulation crate.
+    #[error(transparent)]
+    Sim(#[from] irondog_sim::Error),
     /// An argument that does not fit: name, expected, got.
     #[error("{arg}: expected {expected}, got {got}")]
     Argument {
@@ -69,6 +72,13 @@ impl From<Error> for PyErr {
             Error::Core(ref core) => raise(class_name(core), e.to_string()),
             Error::Element { ref source, .. } => raise(class_name(source), e.to_string()),
             Error::Argument { .. } => raise("ArgumentError", e.to_string()),
+            Error::Sim(irondog_sim::Error::Core(ref core)) => {
+                raise(class_name(core), e.to_string())
+            }
+            Error::Sim(irondog_sim::Error::InvalidParameter { .. }) => {
+                raise("ArgumentError", e.to_string())
+            }
+            Error::Sim(irondog_sim::Error::Unstable { .. }) => raise("IronDogError", e.to_string()),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! `irondog._native`: the thin pyo3 layer over `irondog-core`. Arrays in, arrays out; all
 //! maths lives in the core crates.
 
+mod batch;
 mod error;
 mod gait;
 mod kinematics;
@@ -30,5 +31,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     kinematics::register(m)?;
     gait::register(m)?;
     sixbar::register(m)?;
+    batch::register(m)?;
     Ok(())
 }

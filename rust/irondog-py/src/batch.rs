@@ -1,0 +1,451 @@
+//! `BatchSim`: N simulated episodes stepped by one call, a thin layer over
+//! `irondog_sim::BatchSim`.
+//!
+//! The outputs live in numpy arrays that this object allocates once and owns. `reset`,
+//! `reset_subset` and `step` overwrite them in place (one bulk copy per buffer, no per-env
+//! Python objects), and the getters and the tuple `step` returns hand out these same arrays: a
+//! caller that wants to keep a value past the next call copies it.
+
+use numpy::{
+    PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+};
+use pyo3::prelude::*;
+
+use crate::error::{Error, Result};
+use crate::robot::Robot;
+use irondog_core::task::OBS_SIZE;
+use irondog_sim::batch::ACTION_SIZE;
+use irondog_sim::env::N_REWARD_TERMS;
+use irondog_sim::task::ActionMode;
+use irondog_sim::terrain::TerrainKind;
+use irondog_sim::{BatchSim as Batch, EnvOptions};
+
+/// A shape as Python prints a tuple: `(12,)`, `(64, 12)`.
+fn shape_str(shape: &[usize]) -> String {
+    match shape {
+        [n] => format!("({n},)"),
+        _ => format!(
+            "({})",
+            shape
+                .iter()
+                .map(|d| d.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
+}
+
+fn argument(arg: impl Into<String>, expected: impl Into<String>, got: impl Into<String>) -> Error {
+    Error::Argument {
+        arg: arg.into(),
+        expected: expected.into(),
+        got: got.into(),
+    }
+}
+
+/// A 1-D sequence (list, tuple, numpy array) of non-negative integers.
+fn u64_list(arg: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<u64>> {
+    let items = obj.try_iter().map_err(|_| {
+        argument(
+            arg,
+            "a 1-D sequence of non-negative integers",
+            obj.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "?".to_string()),
+        )
+    })?;
+    items
+        .enumerate()
+        .map(|(k, item)| {
+            let item = item?;
+            item.extract::<u64>().map_err(|_| {
+                argument(
+                    format!("{arg}[{k}]"),
+                    "a non-negative integer",
+                    item.repr()
+                        .map(|r| r.to_string())
+                        .unwrap_or_else(|_| "?".to_string()),
+                )
+            })
+        })
+        .collect()
+}
+
+/// The actions as N × 12 float32s, env-major, checked for shape, dtype and finiteness.
+fn read_actions(py: Python<'_>, actions: &Bound<'_, PyAny>, n: usize) -> Result<Vec<f32>> {
+    let array = match actions.cast::<PyUntypedArray>() {
+        Ok(a) => a.clone(),
+        Err(_) => py
+            .import("numpy")?
+            .call_method1("asarray", (actions,))?
+            .cast_into::<PyUntypedArray>()
+            .map_err(PyErr::from)?,
+    };
+    let shape = array.shape().to_vec();
+    if shape != [n, ACTION_SIZE] {
+        return Err(argument(
+            "actions",
+            format!("shape {}", shape_str(&[n, ACTION_SIZE])),
+            shape_str(&shape),
+        ));
+    }
+    let dtype = array.dtype();
+    let kind = dtype.kind();
+    let values: Vec<f32> = if dtype.is_equiv_to(&numpy::dtype::<f32>(py)) {
+        let a = array.cast::<PyArray2<f32>>().map_err(PyErr::from)?;
+        a.try_readonly()
+            .map_err(|e| argument("actions", "a readable array", e.to_string()))?
+            .as_array()
+            .iter()
+            .copied()
+            .collect()
+    } else if dtype.is_equiv_to(&numpy::dtype::<f64>(py)) {
+        let a = array.cast::<PyArray2<f64>>().map_err(PyErr::from)?;
+        a.try_readonly()
+            .map_err(|e| argument("actions", "a readable array", e.to_string()))?
+            .as_array()
+            .iter()
+            .map(|&x| x as f32)
+            .collect()
+    } else if matches!(kind, b'f' | b'i' | b'u') {
+        let a = array
+            .call_method1("astype", ("float32",))?
+            .cast_into::<PyArray2<f32>>()
+            .map_err(PyErr::from)?;
+        a.try_readonly()
+            .map_err(|e| argument("actions", "a readable array", e.to_string()))?
+            .as_array()
+            .iter()
+            .copied()
+            .collect()
+    } else {
+        return Err(argument(
+            "actions",
+            "a numeric dtype (float32 or float64)",
+            format!("dtype {}", dtype.str()?),
+        ));
+    };
+    if let Some(i) = values.iter().position(|x| !x.is_finite()) {
+        return Err(argument(
+            format!("actions[{}, {}]", i / ACTION_SIZE, i % ACTION_SIZE),
+            "a finite float32",
+            if values[i].is_nan() {
+                "nan".to_string()
+            } else {
+                values[i].to_string()
+            },
+        ));
+    }
+    Ok(values)
+}
+
+/// Copy `src` into the numpy array `dst` (same number of elements, C-contiguous).
+fn fill<T: numpy::Element + Copy, D: numpy::ndarray::Dimension>(
+    py: Python<'_>,
+    name: &str,
+    dst: &Py<numpy::PyArray<T, D>>,
+    src: impl ExactSizeIterator<Item = T>,
+) -> Result<()> {
+    let bound = dst.bind(py);
+    let mut rw = bound
+        .try_readwrite()
+        .map_err(|e| argument(name, "a writable output array", e.to_string()))?;
+    let slice = rw
+        .as_slice_mut()
+        .map_err(|e| argument(name, "a contiguous output array", e.to_string()))?;
+    if slice.len() != src.len() {
+        return Err(argument(
+            name,
+            format!("{} elements", src.len()),
+            slice.len().to_string(),
+        ));
+    }
+    for (d, s) in slice.iter_mut().zip(src) {
+        *d = s;
+    }
+    Ok(())
+}
+
+/// N episodes of one robot, stepped together (GIL released, rayon threads). Env i is reset
+/// with `seed + i`. Outputs are reused numpy arrays owned by this object (see the module doc).
+#[pyclass(module = "irondog._native")]
+pub struct BatchSim {
+    sim: Batch,
+    control_dt: f64,
+    physics_dt: f64,
+    obs: Py<PyArray2<f32>>,
+    reward: Py<PyArray1<f32>>,
+    reward_terms: Py<PyArray2<f32>>,
+    terminated: Py<PyArray1<bool>>,
+    truncated: Py<PyArray1<bool>>,
+    sim_unstable: Py<PyArray1<bool>>,
+    x_velocity: Py<PyArray1<f32>>,
+    distance: Py<PyArray1<f32>>,
+    roll: Py<PyArray1<f32>>,
+    pitch: Py<PyArray1<f32>>,
+}
+
+type StepOutputs = (
+    Py<PyArray2<f32>>,
+    Py<PyArray1<f32>>,
+    Py<PyArray1<bool>>,
+    Py<PyArray1<bool>>,
+    Py<PyArray1<bool>>,
+);
+
+impl BatchSim {
+    /// Copy every output of the core batch into the numpy arrays.
+    fn publish(&self, py: Python<'_>) -> Result<()> {
+        let s = &self.sim;
+        fill(
+            py,
+            "observations",
+            &self.obs,
+            s.observations().iter().copied(),
+        )?;
+        fill(py, "rewards", &self.reward, s.rewards().iter().copied())?;
+        fill(
+            py,
+            "reward_terms",
+            &self.reward_terms,
+            s.reward_terms().iter().copied(),
+        )?;
+        fill(
+            py,
+            "terminated",
+            &self.terminated,
+            s.terminated().iter().map(|&f| f != 0),
+        )?;
+        fill(
+            py,
+            "truncated",
+            &self.truncated,
+            s.truncated().iter().map(|&f| f != 0),
+        )?;
+        fill(
+            py,
+            "sim_unstable",
+            &self.sim_unstable,
+            s.sim_unstable().iter().map(|&f| f != 0),
+        )?;
+        let infos = s.infos();
+        fill(
+            py,
+            "x_velocity",
+            &self.x_velocity,
+            infos.iter().map(|i| i.x_velocity as f32),
+        )?;
+        fill(
+            py,
+            "distance",
+            &self.distance,
+            infos.iter().map(|i| i.distance as f32),
+        )?;
+        fill(py, "roll", &self.roll, infos.iter().map(|i| i.roll as f32))?;
+        fill(
+            py,
+            "pitch",
+            &self.pitch,
+            infos.iter().map(|i| i.pitch as f32),
+        )?;
+        Ok(())
+    }
+
+    fn outputs(&self, py: Python<'_>) -> StepOutputs {
+        (
+            self.obs.clone_ref(py),
+            self.reward.clone_ref(py),
+            self.terminated.clone_ref(py),
+            self.truncated.clone_ref(py),
+            self.sim_unstable.clone_ref(py),
+        )
+    }
+}
+
+#[pymethods]
+impl BatchSim {
+    /// `num_envs` episodes of `robot`; `num_threads` 0 means all cores. Call `reset` first.
+    #[new]
+    #[pyo3(signature = (robot, num_envs, action_mode="residual_foot", terrain="flat", num_threads=0))]
+    fn new(
+        py: Python<'_>,
+        robot: &Robot,
+        num_envs: i64,
+        action_mode: &str,
+        terrain: &str,
+        num_threads: i64,
+    ) -> Result<BatchSim> {
+        let n = usize::try_from(num_envs)
+            .ok()
+            .filter(|&n| n >= 1)
+            .ok_or_else(|| argument("num_envs", ">= 1", num_envs.to_string()))?;
+        let threads = usize::try_from(num_threads)
+            .map_err(|_| argument("num_threads", ">= 0", num_threads.to_string()))?;
+        let opts = EnvOptions {
+            action_mode: ActionMode::from_name(action_mode)?,
+            terrain: TerrainKind::from_name(terrain)?,
+            ..EnvOptions::default()
+        };
+        let model = robot.model.clone();
+        let sim = py.detach(move || Batch::new(&model, opts, n, threads))?;
+        let (control_dt, physics_dt) = match sim.env(0) {
+            Some(e) => (e.dt(), e.physics_dt()),
+            None => return Err(argument("num_envs", ">= 1", "0")),
+        };
+        Ok(BatchSim {
+            sim,
+            control_dt,
+            physics_dt,
+            obs: PyArray2::zeros(py, [n, OBS_SIZE], false).unbind(),
+            reward: PyArray1::zeros(py, n, false).unbind(),
+            reward_terms: PyArray2::zeros(py, [n, N_REWARD_TERMS], false).unbind(),
+            terminated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            truncated: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            sim_unstable: PyArray1::from_vec(py, vec![false; n]).unbind(),
+            x_velocity: PyArray1::zeros(py, n, false).unbind(),
+            distance: PyArray1::zeros(py, n, false).unbind(),
+            roll: PyArray1::zeros(py, n, false).unbind(),
+            pitch: PyArray1::zeros(py, n, false).unbind(),
+        })
+    }
+
+    /// Reset every env, env i with `seed + i`; returns the observations array.
+    fn reset(&mut self, py: Python<'_>, seed: u64) -> Result<Py<PyArray2<f32>>> {
+        let sim = &mut self.sim;
+        py.detach(|| sim.reset(seed))?;
+        self.publish(py)?;
+        Ok(self.obs.clone_ref(py))
+    }
+
+    /// Reset the envs `indices` (no index twice) with `seeds` (one each); the others keep
+    /// running. Returns the observations array.
+    fn reset_subset(
+        &mut self,
+        py: Python<'_>,
+        indices: &Bound<'_, PyAny>,
+        seeds: &Bound<'_, PyAny>,
+    ) -> Result<Py<PyArray2<f32>>> {
+        let indices = u64_list("indices", indices)?
+            .into_iter()
+            .map(|i| usize::try_from(i).unwrap_or(usize::MAX))
+            .collect::<Vec<_>>();
+        let seeds = u64_list("seeds", seeds)?;
+        let sim = &mut self.sim;
+        py.detach(|| sim.reset_subset(&indices, &seeds))?;
+        self.publish(py)?;
+        Ok(self.obs.clone_ref(py))
+    }
+
+    /// Step every env with its row of `actions` ((num_envs, 12), float32 or float64, finite;
+    /// checked before anything changes). Returns the reused arrays
+    /// `(observations, rewards, terminated, truncated, sim_unstable)`.
+    fn step(&mut self, py: Python<'_>, actions: &Bound<'_, PyAny>) -> Result<StepOutputs> {
+        let n = self.sim.num_envs();
+        let actions = read_actions(py, actions, n)?;
+        let sim = &mut self.sim;
+        py.detach(|| sim.step(&actions))?;
+        self.publish(py)?;
+        Ok(self.outputs(py))
+    }
+
+    /// The number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.sim.num_envs()
+    }
+
+    /// The worker threads.
+    #[getter]
+    fn num_threads(&self) -> usize {
+        self.sim.num_threads()
+    }
+
+    /// The observation length per env.
+    #[getter]
+    fn obs_size(&self) -> usize {
+        OBS_SIZE
+    }
+
+    /// The action length per env.
+    #[getter]
+    fn action_size(&self) -> usize {
+        ACTION_SIZE
+    }
+
+    /// The control step (s).
+    #[getter]
+    fn control_dt(&self) -> f64 {
+        self.control_dt
+    }
+
+    /// The physics step (s).
+    #[getter]
+    fn physics_dt(&self) -> f64 {
+        self.physics_dt
+    }
+
+    /// Observations, (N, OBS_SIZE) float32 (reused array).
+    #[getter]
+    fn observations(&self, py: Python<'_>) -> Py<PyArray2<f32>> {
+        self.obs.clone_ref(py)
+    }
+
+    /// Rewards of the last step, (N,) float32 (reused array).
+    #[getter]
+    fn rewards(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
+        self.reward.clone_ref(py)
+    }
+
+    /// Reward terms of the last step, (N, 8) float32 in `REWARD_TERMS` order (reused array).
+    #[getter]
+    fn reward_terms(&self, py: Python<'_>) -> Py<PyArray2<f32>> {
+        self.reward_terms.clone_ref(py)
+    }
+
+    /// Terminated flags of the last step, (N,) bool (reused array).
+    #[getter]
+    fn terminated(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
+        self.terminated.clone_ref(py)
+    }
+
+    /// Truncated flags of the last step, (N,) bool (reused array).
+    #[getter]
+    fn truncated(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
+        self.truncated.clone_ref(py)
+    }
+
+    /// Unstable-simulation flags of the last step, (N,) bool (reused array).
+    #[getter]
+    fn sim_unstable(&self, py: Python<'_>) -> Py<PyArray1<bool>> {
+        self.sim_unstable.clone_ref(py)
+    }
+
+    /// Trunk forward velocity (m/s) of the last step, (N,) float32 (reused array).
+    #[getter]
+    fn x_velocity(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
+        self.x_velocity.clone_ref(py)
+    }
+
+    /// Trunk x displacement since the reset (m), (N,) float32 (reused array).
+    #[getter]
+    fn distance(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
+        self.distance.clone_ref(py)
+    }
+
+    /// Trunk roll (rad) of the last step, (N,) float32 (reused array).
+    #[getter]
+    fn roll(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
+        self.roll.clone_ref(py)
+    }
+
+    /// Trunk pitch (rad) of the last step, (N,) float32 (reused array).
+    #[getter]
+    fn pitch(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
+        self.pitch.clone_ref(py)
+    }
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<BatchSim>()
+}
