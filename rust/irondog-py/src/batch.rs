@@ -7,12 +7,14 @@
 //! caller that wants to keep a value past the next call copies it.
 
 use numpy::{
-    PyArray1, PyArray2, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods,
+    PyArray1, PyArray2, PyArray3, PyArrayDescrMethods, PyArrayMethods, PyUntypedArray,
+    PyUntypedArrayMethods,
 };
 use pyo3::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;
+use irondog_core::gait::Pattern;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::batch::ACTION_SIZE;
 use irondog_sim::env::N_REWARD_TERMS;
@@ -70,6 +72,19 @@ fn u64_list(arg: &str, obj: &Bound<'_, PyAny>) -> Result<Vec<u64>> {
             })
         })
         .collect()
+}
+
+/// A seed: a Python integer in [0, 2^64).
+fn seed_arg(arg: &str, obj: &Bound<'_, PyAny>) -> Result<u64> {
+    obj.extract::<u64>().map_err(|_| {
+        argument(
+            arg,
+            "an integer in [0, 2**64)",
+            obj.repr()
+                .map(|r| r.to_string())
+                .unwrap_or_else(|_| "?".to_string()),
+        )
+    })
 }
 
 /// The actions as N × 12 float32s, env-major, checked for shape, dtype and finiteness.
@@ -167,6 +182,24 @@ fn fill<T: numpy::Element + Copy, D: numpy::ndarray::Dimension>(
     Ok(())
 }
 
+fn never_reset() -> Error {
+    argument(
+        "BatchSim",
+        "reset() before reading the state",
+        "an env never reset",
+    )
+}
+
+/// A flat vector as a (len / width, width) array.
+fn rows<'py, T: numpy::Element>(
+    py: Python<'py>,
+    flat: Vec<T>,
+    width: usize,
+) -> Result<Bound<'py, PyArray2<T>>> {
+    let n = flat.len() / width.max(1);
+    Ok(PyArray1::from_vec(py, flat).reshape([n, width])?)
+}
+
 /// N episodes of one robot, stepped together (GIL released, rayon threads). Env i is reset
 /// with `seed + i`. Outputs are reused numpy arrays owned by this object (see the module doc).
 #[pyclass(module = "irondog._native")]
@@ -184,6 +217,7 @@ pub struct BatchSim {
     distance: Py<PyArray1<f32>>,
     roll: Py<PyArray1<f32>>,
     pitch: Py<PyArray1<f32>>,
+    clamped: Py<PyArray1<i32>>,
 }
 
 type StepOutputs = (
@@ -249,7 +283,44 @@ impl BatchSim {
             &self.pitch,
             infos.iter().map(|i| i.pitch as f32),
         )?;
+        fill(
+            py,
+            "clamped",
+            &self.clamped,
+            infos.iter().map(|i| i.clamped as i32),
+        )?;
         Ok(())
+    }
+
+    /// Env `index`'s world, checked.
+    fn world(&self, index: i64) -> Result<&irondog_sim::world::RobotWorld> {
+        let n = self.sim.num_envs();
+        let e = usize::try_from(index)
+            .ok()
+            .and_then(|i| self.sim.env(i))
+            .ok_or_else(|| {
+                argument(
+                    "index",
+                    format!("an env index in [0, {n})"),
+                    index.to_string(),
+                )
+            })?;
+        e.world().ok_or_else(never_reset)
+    }
+
+    /// One row of `width` float32s per env from its world.
+    fn per_world<'py>(
+        &self,
+        py: Python<'py>,
+        width: usize,
+        f: impl Fn(&irondog_sim::world::RobotWorld) -> Vec<f64>,
+    ) -> Result<Bound<'py, PyArray2<f32>>> {
+        let mut out = Vec::with_capacity(width * self.sim.num_envs());
+        for e in self.sim.envs() {
+            let w = e.world().ok_or_else(never_reset)?;
+            out.extend(f(w).into_iter().map(|x| x as f32));
+        }
+        rows(py, out, width)
     }
 
     fn outputs(&self, py: Python<'_>) -> StepOutputs {
@@ -265,9 +336,15 @@ impl BatchSim {
 
 #[pymethods]
 impl BatchSim {
-    /// `num_envs` episodes of `robot`; `num_threads` 0 means all cores. Call `reset` first.
+    /// `num_envs` episodes of `robot`; `num_threads` 0 means all cores; `gait` is the
+    /// baseline's pattern; `joint_noise` bounds the initial joint-angle noise (rad). Call
+    /// `reset` first.
     #[new]
-    #[pyo3(signature = (robot, num_envs, action_mode="residual_foot", terrain="flat", num_threads=0))]
+    #[pyo3(signature = (
+        robot, num_envs, action_mode="residual_foot", terrain="flat", num_threads=0,
+        gait="trot", joint_noise=0.02
+    ))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         robot: &Robot,
@@ -275,6 +352,8 @@ impl BatchSim {
         action_mode: &str,
         terrain: &str,
         num_threads: i64,
+        gait: &str,
+        joint_noise: f64,
     ) -> Result<BatchSim> {
         let n = usize::try_from(num_envs)
             .ok()
@@ -285,6 +364,14 @@ impl BatchSim {
         let opts = EnvOptions {
             action_mode: ActionMode::from_name(action_mode)?,
             terrain: TerrainKind::from_name(terrain)?,
+            pattern: Pattern::from_name(gait).map_err(|_| {
+                argument(
+                    "gait",
+                    format!("one of {:?}", Pattern::NAMES),
+                    format!("{gait:?}"),
+                )
+            })?,
+            joint_noise,
             ..EnvOptions::default()
         };
         let model = robot.model.clone();
@@ -307,11 +394,13 @@ impl BatchSim {
             distance: PyArray1::zeros(py, n, false).unbind(),
             roll: PyArray1::zeros(py, n, false).unbind(),
             pitch: PyArray1::zeros(py, n, false).unbind(),
+            clamped: PyArray1::zeros(py, n, false).unbind(),
         })
     }
 
     /// Reset every env, env i with `seed + i`; returns the observations array.
-    fn reset(&mut self, py: Python<'_>, seed: u64) -> Result<Py<PyArray2<f32>>> {
+    fn reset(&mut self, py: Python<'_>, seed: &Bound<'_, PyAny>) -> Result<Py<PyArray2<f32>>> {
+        let seed = seed_arg("seed", seed)?;
         let sim = &mut self.sim;
         py.detach(|| sim.reset(seed))?;
         self.publish(py)?;
@@ -443,6 +532,119 @@ impl BatchSim {
     #[getter]
     fn pitch(&self, py: Python<'_>) -> Py<PyArray1<f32>> {
         self.pitch.clone_ref(py)
+    }
+
+    /// Legs whose targets were clamped to the workspace or joint limits in the last step,
+    /// (N,) int32 (reused array).
+    #[getter]
+    fn clamped(&self, py: Python<'_>) -> Py<PyArray1<i32>> {
+        self.clamped.clone_ref(py)
+    }
+
+    /// The action of each env that reproduces the baseline gait at its next step, (N, 12)
+    /// float32 (a new array): zero in the residual modes, the scaled baseline targets in
+    /// `joint` mode.
+    fn baseline_actions<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        let a = self.sim.baseline_actions()?;
+        rows(py, a, ACTION_SIZE)
+    }
+
+    /// True joint angles (rad, `JOINT_NAMES` order), (N, 12) float32 (a new array).
+    fn joint_positions<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        self.per_world(py, 12, |w| w.joint_positions().to_vec())
+    }
+
+    /// Servo shaft torques of the last physics step (N·m), (N, 12) float32 (a new array).
+    fn servo_torques<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        self.per_world(py, 12, |w| w.servo_torques().to_vec())
+    }
+
+    /// Servo shaft speeds of the last physics step (rad/s), (N, 12) float32 (a new array).
+    fn servo_velocities<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        self.per_world(py, 12, |w| w.servo_velocities().to_vec())
+    }
+
+    /// Trunk poses `[x, y, z, qw, qx, qy, qz]` (m), (N, 7) float32 (a new array).
+    fn trunk_poses<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        self.per_world(py, 7, |w| {
+            let mut v = w.trunk_position().to_vec();
+            v.extend_from_slice(&w.trunk_quaternion());
+            v
+        })
+    }
+
+    /// Foot sphere centres in the world (m), (N, 4, 3) float32 (a new array).
+    fn foot_positions<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray3<f32>>> {
+        let a = self.per_world(py, 12, |w| w.foot_positions().concat())?;
+        Ok(a.reshape([self.sim.num_envs(), 4, 3])?)
+    }
+
+    /// Foot contact flags, (N, 4) bool (a new array).
+    fn foot_contacts<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<bool>>> {
+        let mut out = Vec::with_capacity(4 * self.sim.num_envs());
+        for e in self.sim.envs() {
+            let w = e.world().ok_or_else(never_reset)?;
+            out.extend_from_slice(&w.foot_contacts());
+        }
+        rows(py, out, 4)
+    }
+
+    /// Each env's velocity command `[vx (m/s), vy (m/s), yaw rate (rad/s)]`, (N, 3) float32
+    /// (a new array).
+    fn commands<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
+        let out = self
+            .sim
+            .envs()
+            .iter()
+            .flat_map(|e| {
+                let c = e.command();
+                [c.vx as f32, c.vy as f32, c.yaw_rate as f32]
+            })
+            .collect();
+        rows(py, out, 3)
+    }
+
+    /// Each env's gait time of its next step (s), (N,) float64 (a new array).
+    fn gait_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_vec(py, self.sim.envs().iter().map(|e| e.time()).collect())
+    }
+
+    /// World poses of env `index`'s 13 links `[x, y, z, qw, qx, qy, qz]` (m): the trunk,
+    /// then coxa, femur and tibia of each leg in leg order; (13, 7) float64 (a new array).
+    fn link_poses<'py>(&self, py: Python<'py>, index: i64) -> Result<Bound<'py, PyArray2<f64>>> {
+        let w = self.world(index)?;
+        rows(py, w.link_poses().concat(), 7)
+    }
+
+    /// The ground height (m) under each `(x, y)` row of `points` in env `index`'s world,
+    /// (K,) float64 (a new array).
+    fn ground_heights<'py>(
+        &self,
+        py: Python<'py>,
+        index: i64,
+        points: &Bound<'py, PyAny>,
+    ) -> Result<Bound<'py, PyArray1<f64>>> {
+        let w = self.world(index)?;
+        let pts = py
+            .import("numpy")?
+            .call_method1("asarray", (points, "float64"))?
+            .cast_into::<PyUntypedArray>()
+            .map_err(PyErr::from)?;
+        let shape = pts.shape().to_vec();
+        if shape.len() != 2 || shape[1] != 2 {
+            return Err(argument("points", "shape (K, 2)", shape_str(&shape)));
+        }
+        let a = pts.cast::<PyArray2<f64>>().map_err(PyErr::from)?;
+        let ro = a
+            .try_readonly()
+            .map_err(|e| argument("points", "a readable array", e.to_string()))?;
+        let view = ro.as_array();
+        let h = view
+            .rows()
+            .into_iter()
+            .map(|r| w.ground_height(r[0], r[1]))
+            .collect();
+        Ok(PyArray1::from_vec(py, h))
     }
 }
 

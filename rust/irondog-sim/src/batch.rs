@@ -81,6 +81,20 @@ impl BatchSim {
         self.envs.get(i)
     }
 
+    /// All envs, in order.
+    pub fn envs(&self) -> &[Env] {
+        &self.envs
+    }
+
+    /// Each env's [`Env::baseline_action`] for its next step, N × 12, env-major.
+    pub fn baseline_actions(&self) -> Result<Vec<f32>> {
+        let mut out = Vec::with_capacity(self.envs.len() * ACTION_SIZE);
+        for e in &self.envs {
+            out.extend_from_slice(&e.baseline_action()?);
+        }
+        Ok(out)
+    }
+
     /// Env `i`, mutable (tests and perturbations).
     pub fn env_mut(&mut self, i: usize) -> Option<&mut Env> {
         self.envs.get_mut(i)

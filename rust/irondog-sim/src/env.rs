@@ -8,6 +8,7 @@ use std::sync::Arc;
 use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics;
+use irondog_core::names::Leg;
 use irondog_core::task::{OBS_SIZE, TaskConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -285,6 +286,27 @@ impl Env {
             self.time(),
         )
         .map(|(q, _)| q)
+    }
+
+    /// The action that makes the baseline's joint targets at the next step in this env's
+    /// action mode: zero in the residual modes, the baseline targets scaled to [−1, 1] by the
+    /// joint limits in `joint` mode.
+    pub fn baseline_action(&self) -> Result<[f32; 12]> {
+        match self.opts.action_mode {
+            ActionMode::ResidualFoot | ActionMode::ResidualJoint => Ok([0.0; 12]),
+            ActionMode::Joint => {
+                let q = self.baseline_targets()?;
+                let mut a = [0.0f32; 12];
+                for leg in Leg::ALL {
+                    for j in 0..3 {
+                        let i = 3 * leg.index() + j;
+                        let [lo, hi] = self.model.joint_limits(leg, j);
+                        a[i] = ((2.0 * (q[i] - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0)) as f32;
+                    }
+                }
+                Ok(a)
+            }
+        }
     }
 
     fn state(&self) -> Result<TaskState> {

@@ -1227,6 +1227,22 @@ impl RobotWorld {
         })
     }
 
+    /// World poses of the 13 links, `[x, y, z, qw, qx, qy, qz]` (m): the trunk, then
+    /// coxa, femur and tibia of each leg in leg order (rendering and analysis).
+    pub fn link_poses(&self) -> [[f64; 7]; 13] {
+        let pose = |h: RigidBodyHandle| {
+            let b = &self.bodies[h];
+            let (t, r) = (b.translation(), b.rotation());
+            [t.x, t.y, t.z, r.w, r.x, r.y, r.z].map(f64::from)
+        };
+        let mut out = [[0.0; 7]; 13];
+        out[0] = pose(self.trunk);
+        for (k, j) in self.joints.iter().enumerate() {
+            out[k + 1] = pose(j.child);
+        }
+        out
+    }
+
     /// How deep each foot sphere is in the ground (m), 0 if above.
     pub fn foot_penetrations(&self) -> [f64; 4] {
         let r = self.model.config.legs.foot_radius;
