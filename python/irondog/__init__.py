@@ -2,6 +2,8 @@
 
 ``irondog.kinematics``, ``irondog.sixbar`` and ``irondog.gait`` hold the robot's maths;
 ``irondog.urdf()`` exports the robot. Names and the joint order come from the Rust core.
+Importing irondog registers the Gymnasium environment ``irondog/Trot-v0``
+(:mod:`irondog.envs`) when gymnasium is installed.
 """
 
 from __future__ import annotations
@@ -41,7 +43,32 @@ def urdf(path: str | os.PathLike[str] | None = None, config: ConfigArg = None) -
     return text
 
 
+ENV_ID: str = "irondog/Trot-v0"
+"""The Gymnasium id of the trot task: ``gymnasium.make(ENV_ID)``, ``gymnasium.make_vec(ENV_ID)``."""
+
+
+def _register_envs() -> None:
+    """Register :data:`ENV_ID` (once) if gymnasium is installed; it is not a hard dependency."""
+    try:
+        import gymnasium
+    except ImportError:
+        return
+    if ENV_ID in gymnasium.registry:
+        return
+    # No TimeLimit: the Rust env truncates at task.max_episode_steps itself.
+    gymnasium.register(
+        id=ENV_ID,
+        entry_point="irondog.envs:TrotEnv",
+        vector_entry_point="irondog.envs:TrotVectorEnv",
+        max_episode_steps=None,
+        nondeterministic=False,
+    )
+
+
+_register_envs()
+
 __all__ = [
+    "ENV_ID",
     "JOINT_NAMES",
     "LEG_NAMES",
     "OBS_LAYOUT",

@@ -1,0 +1,690 @@
+"""The Gymnasium environments of the trot task, registered as ``irondog/Trot-v0``.
+
+:class:`TrotEnv` is one robot (a ``gymnasium.Env`` over a native batch of one) and
+:class:`TrotVectorEnv` is N robots (a ``gymnasium.vector.VectorEnv``) stepped by one call into
+the Rust batch, which releases the GIL and spreads the worlds over its threads. This module owns
+the argument checks, the Gymnasium seeding and autoreset conventions, the ``info`` dicts and the
+environment documentation, whose observation and reward tables are generated from
+``irondog.OBS_LAYOUT``, ``irondog.REWARD_TERMS`` and the shipped config.
+"""
+
+from __future__ import annotations
+
+import operator
+import os
+import re
+import tomllib
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, SupportsFloat
+
+import gymnasium
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from irondog import _native
+from irondog.errors import ArgumentError, ConfigError
+from irondog.robot import ConfigArg, Robot, default_robot
+
+ObsArray = npt.NDArray[np.float32]
+ActArray = npt.NDArray[np.float32]
+
+ACTION_MODES: tuple[str, ...] = ("residual_foot", "residual_joint", "joint")
+"""The ``action_mode`` values."""
+
+TERRAINS: tuple[str, ...] = ("flat", "rough", "slope", "tilt")
+"""The ``terrain`` values."""
+
+GAITS: tuple[str, ...] = tuple(_native.GAIT_PATTERNS)
+"""The ``gait`` values: the baseline's gait pattern."""
+
+RENDER_MODES: tuple[str, ...] = ("rgb_array",)
+"""The ``render_mode`` values besides ``None``."""
+
+REWARD_INFO_KEYS: tuple[str, ...] = tuple(f"reward/{t}" for t in _native.REWARD_TERMS)
+"""The ``info`` keys of the weighted reward terms, in ``REWARD_TERMS`` order."""
+
+INFO_KEYS: tuple[str, ...] = (
+    *REWARD_INFO_KEYS,
+    "sim_unstable",
+    "x_velocity",
+    "distance",
+    "roll",
+    "pitch",
+    "clamped_legs",
+)
+"""The keys of every step's ``info``."""
+
+OBS_SIZE: int = _native.OBS_SIZE
+ACTION_SIZE: int = 12
+_SEED_END = 2**64
+_DRAW_END = 2**63
+_STEPS_END = 2**32
+_ENV_ACTION_RE = re.compile(r"^actions(?:\[0, (\d+)\])?:")
+
+
+def _is_int(value: object) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool | np.bool_)
+
+
+def _int_arg(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    """``value`` as an int in [lo, hi) (hi None: no upper bound), else an ArgumentError."""
+    if _is_int(value):
+        v = operator.index(value)  # type: ignore[arg-type]
+        if v >= lo and (hi is None or v < hi):
+            return v
+    expected = f"an integer >= {lo}" if hi is None else f"an integer in [{lo}, {hi})"
+    raise ArgumentError(f"{name}: expected {expected}, got {value!r}")
+
+
+def _choice_arg(name: str, value: object, choices: tuple[str | None, ...]) -> None:
+    if not (isinstance(value, str) or value is None) or value not in choices:
+        raise ArgumentError(f"{name}: expected one of {choices}, got {value!r}")
+
+
+def _seed_arg(seed: object) -> int:
+    """A reset seed: an integer in [0, 2**64)."""
+    if _is_int(seed):
+        s = operator.index(seed)  # type: ignore[arg-type]
+        if 0 <= s < _SEED_END:
+            return s
+    raise ArgumentError(f"seed: expected None or an integer in [0, 2**64), got {seed!r}")
+
+
+def _robot(config: ConfigArg, max_episode_steps: int | None) -> Robot:
+    """The robot of ``config`` with ``task.max_episode_steps`` set if ``max_episode_steps`` is
+    given (it then overrides the config's value)."""
+    key = "task.max_episode_steps"
+    extra: list[tuple[str, Any]] = [] if max_episode_steps is None else [(key, max_episode_steps)]
+    if config is None:
+        return default_robot() if not extra else Robot(None, extra)
+    if isinstance(config, str | os.PathLike):
+        return Robot(Path(config).read_text(encoding="utf-8"), extra)
+    if isinstance(config, Mapping):
+        items = [(str(k), v) for k, v in config.items()]
+        if extra and key in config and config[key] != max_episode_steps:
+            raise ArgumentError(
+                f"max_episode_steps: expected the same value as config[{key!r}] when both are "
+                f"given, got {max_episode_steps!r} and {config[key]!r}"
+            )
+        return Robot(None, items + extra)
+    raise ArgumentError(
+        f"config: expected None, a path or a dict of overrides, got {type(config).__name__}"
+    )
+
+
+def _task_config(robot: Robot) -> dict[str, Any]:
+    task: dict[str, Any] = tomllib.loads(robot.config_toml())["task"]
+    return task
+
+
+def _make_sim(
+    num_envs: int,
+    action_mode: str,
+    terrain: str,
+    config: ConfigArg,
+    num_threads: int,
+    render_mode: str | None,
+    max_episode_steps: int | None,
+    gait: str,
+) -> tuple[_native.BatchSim, int]:
+    """Check every argument, then build the native batch; returns it and its episode limit."""
+    _choice_arg("action_mode", action_mode, ACTION_MODES)
+    _choice_arg("terrain", terrain, TERRAINS)
+    _choice_arg("render_mode", render_mode, (None, *RENDER_MODES))
+    _choice_arg("gait", gait, GAITS)
+    threads = _int_arg("num_threads", num_threads, 0)
+    limit = (
+        None
+        if max_episode_steps is None
+        else _int_arg("max_episode_steps", max_episode_steps, 1, _STEPS_END)
+    )
+    robot = _robot(config, limit)
+    try:
+        sim = _native.BatchSim(
+            robot,
+            num_envs,
+            action_mode=action_mode,
+            terrain=terrain,
+            num_threads=threads,
+            gait=gait,
+        )
+    except ArgumentError as e:
+        # Every argument is checked above: what the batch still rejects comes from the config
+        # (e.g. a control step that is not a whole number of physics steps).
+        raise ConfigError(f"config: {e}") from e
+    return sim, int(_task_config(robot)["max_episode_steps"])
+
+
+def _as_array(name: str, value: object, shape: tuple[int, ...]) -> npt.NDArray[Any]:
+    if isinstance(value, np.ndarray):
+        return value
+    try:
+        return np.asarray(value)
+    except (TypeError, ValueError) as e:
+        raise ArgumentError(
+            f"{name}: expected an array of shape {shape}, got a {type(value).__name__} that "
+            f"numpy cannot convert ({e})"
+        ) from e
+
+
+def _check_options(options: dict[str, Any] | None, allowed: tuple[str, ...]) -> None:
+    if options is None:
+        return
+    if not isinstance(options, dict):
+        raise ArgumentError(f"options: expected None or a dict, got {type(options).__name__}")
+    unknown = sorted(str(k) for k in options if k not in allowed)
+    if unknown:
+        expected = f"keys among {list(allowed)}" if allowed else "no keys"
+        raise ArgumentError(f"options: expected {expected}, got {unknown}")
+
+
+def _single_action_message(message: str) -> str:
+    """The batch's message about ``actions`` (1, 12) as one about ``action`` (12,)."""
+
+    def sub(m: re.Match[str]) -> str:
+        return "action:" if m.group(1) is None else f"action[{m.group(1)}]:"
+
+    return _ENV_ACTION_RE.sub(sub, message)
+
+
+class _Frames:
+    """The lazily built renderer shared by both envs."""
+
+    def __init__(self) -> None:
+        self._renderer: Any = None
+
+    def frame(self, sim: _native.BatchSim, index: int) -> npt.NDArray[np.uint8]:
+        if self._renderer is None:
+            from irondog import render
+
+            self._renderer = render.Renderer()
+        out: npt.NDArray[np.uint8] = self._renderer.render(sim, index)
+        return out
+
+    def close(self) -> None:
+        self._renderer = None
+
+
+class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 50,
+    }
+
+    def __init__(
+        self,
+        action_mode: str = "residual_foot",
+        terrain: str = "flat",
+        config: ConfigArg = None,
+        num_threads: int = 1,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        gait: str = "trot",
+    ) -> None:
+        self.sim, self.max_episode_steps = _make_sim(
+            1, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
+        )
+        self.action_mode = action_mode
+        self.terrain = terrain
+        self.gait = gait
+        self.render_mode = render_mode
+        self.dt: float = self.sim.control_dt
+        self.physics_dt: float = self.sim.physics_dt
+        self.metadata = {**TrotEnv.metadata, "render_fps": round(1.0 / self.dt)}
+        self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+        self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        self._frames = _Frames()
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsArray, dict[str, Any]]:
+        """Start an episode. With ``seed`` the episode and ``np_random`` are seeded by it; without
+        it the episode's seed is the next draw of ``np_random``, so the episodes after a seeded
+        reset are reproducible. No options are accepted (``None`` or ``{}``); ``info`` is
+        empty."""
+        native = None if seed is None else _seed_arg(seed)
+        _check_options(options, ())
+        super().reset(seed=native)
+        if native is None:
+            native = int(self.np_random.integers(0, _DRAW_END))
+        obs = self.sim.reset(native)
+        return obs[0].copy(), {}
+
+    def step(self, action: ActArray) -> tuple[ObsArray, SupportsFloat, bool, bool, dict[str, Any]]:
+        """One 20 ms control step (see the class documentation). ``action`` of shape (12,),
+        numeric and finite, is clipped to [−1, 1]; a bad one raises ``ValueError`` and changes
+        nothing."""
+        a = _as_array("action", action, (ACTION_SIZE,))
+        if a.shape != (ACTION_SIZE,):
+            raise ArgumentError(f"action: expected shape ({ACTION_SIZE},), got {a.shape}")
+        try:
+            obs, reward, terminated, truncated, _ = self.sim.step(a.reshape(1, ACTION_SIZE))
+        except ArgumentError as e:
+            raise ArgumentError(_single_action_message(str(e))) from e
+        terms = self.sim.reward_terms
+        info: dict[str, Any] = {k: float(terms[0, j]) for j, k in enumerate(REWARD_INFO_KEYS)}
+        info["sim_unstable"] = bool(self.sim.sim_unstable[0])
+        info["x_velocity"] = float(self.sim.x_velocity[0])
+        info["distance"] = float(self.sim.distance[0])
+        info["roll"] = float(self.sim.roll[0])
+        info["pitch"] = float(self.sim.pitch[0])
+        info["clamped_legs"] = int(self.sim.clamped[0])
+        return obs[0].copy(), float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """An (H, W, 3) uint8 frame of the robot (``render_mode="rgb_array"``); ``None``, with a
+        warning, when the env was made without a render mode."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called on an irondog env made with render_mode=None; "
+                "make it with render_mode='rgb_array'"
+            )
+            return None
+        return self._frames.frame(self.sim, 0)
+
+    def close(self) -> None:
+        """Drop the renderer; the env may still be used, and closing twice is allowed."""
+        self._frames.close()
+
+
+class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[Any]]):
+    metadata: dict[str, Any] = {  # noqa: RUF012
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 50,
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int,
+        action_mode: str = "residual_foot",
+        terrain: str = "flat",
+        config: ConfigArg = None,
+        num_threads: int = 0,
+        render_mode: str | None = None,
+        max_episode_steps: int | None = None,
+        gait: str = "trot",
+    ) -> None:
+        n = _int_arg("num_envs", num_envs, 1)
+        self.sim, self.max_episode_steps = _make_sim(
+            n, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
+        )
+        self.num_envs = n
+        self.action_mode = action_mode
+        self.terrain = terrain
+        self.gait = gait
+        self.render_mode = render_mode
+        self.dt: float = self.sim.control_dt
+        self.physics_dt: float = self.sim.physics_dt
+        self.metadata = {**TrotVectorEnv.metadata, "render_fps": round(1.0 / self.dt)}
+        self.single_action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
+        self.single_observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
+        self.action_space = batch_space(self.single_action_space, n)
+        self.observation_space = batch_space(self.single_observation_space, n)
+        self._env_rngs: list[np.random.Generator] | None = None
+        self._frames = _Frames()
+
+    def _next_seed(self, i: int) -> int:
+        assert self._env_rngs is not None
+        return int(self._env_rngs[i].integers(0, _DRAW_END))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[ObsArray, dict[str, Any]]:
+        """Reset every env, or those of ``options["reset_mask"]`` (a (N,) bool array). With
+        ``seed`` = s, env i is seeded with s + i (mod 2**64), as a :class:`TrotEnv` reset with
+        that seed; without it each env's seed is the next draw of its own seed stream. ``info``
+        is empty."""
+        native = None if seed is None else _seed_arg(seed)
+        _check_options(options, ("reset_mask",))
+        n = self.num_envs
+        mask = np.ones(n, dtype=np.bool_)
+        if options is not None and "reset_mask" in options:
+            m = options["reset_mask"]
+            if not (isinstance(m, np.ndarray) and m.dtype == np.bool_ and m.shape == (n,)):
+                got = f"shape {m.shape} dtype {m.dtype}" if isinstance(m, np.ndarray) else repr(m)
+                raise ArgumentError(
+                    f"options['reset_mask']: expected a bool array of shape ({n},), got {got}"
+                )
+            if not m.any():
+                raise ArgumentError("options['reset_mask']: expected at least one True, got none")
+            mask = m.copy()
+        if self._env_rngs is None and not mask.all():
+            raise ArgumentError(
+                "options['reset_mask']: expected a reset of every env first, got a masked reset "
+                "of a vector env never reset"
+            )
+        indices = np.flatnonzero(mask)
+        if native is not None:
+            super().reset(seed=native)
+        elif self._env_rngs is None:
+            native = int(self.np_random.integers(0, _DRAW_END))
+        if native is not None:
+            seeds = [(native + int(i)) % _SEED_END for i in indices]
+            rngs = [seeding.np_random(s)[0] for s in seeds]
+            if self._env_rngs is None:
+                self._env_rngs = rngs
+            else:
+                for i, g in zip(indices, rngs, strict=True):
+                    self._env_rngs[int(i)] = g
+        else:
+            seeds = [self._next_seed(int(i)) for i in indices]
+        obs = self.sim.reset_subset(indices, seeds)
+        return obs.copy(), {}
+
+    def _info(self) -> dict[str, Any]:
+        n = self.num_envs
+        sim = self.sim
+        terms = sim.reward_terms
+        values: list[tuple[str, npt.NDArray[Any]]] = [
+            (k, terms[:, j].copy()) for j, k in enumerate(REWARD_INFO_KEYS)
+        ]
+        values += [
+            ("sim_unstable", sim.sim_unstable.copy()),
+            ("x_velocity", sim.x_velocity.copy()),
+            ("distance", sim.distance.copy()),
+            ("roll", sim.roll.copy()),
+            ("pitch", sim.pitch.copy()),
+            ("clamped_legs", sim.clamped.copy()),
+        ]
+        info: dict[str, Any] = {}
+        for k, v in values:
+            info[k] = v
+            info[f"_{k}"] = np.ones(n, dtype=np.bool_)
+        return info
+
+    def step(
+        self, actions: ActArray
+    ) -> tuple[
+        ObsArray,
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        """Step all N envs with ``actions`` (N, 12) in one native call; finished envs are reset
+        in the same step (see the class documentation). Bad actions raise ``ValueError`` and
+        change nothing."""
+        a = _as_array("actions", actions, (self.num_envs, ACTION_SIZE))
+        obs_buf, reward_buf, term_buf, trunc_buf, _ = self.sim.step(a)
+        obs = obs_buf.copy()
+        rewards = reward_buf.astype(np.float64)
+        terminated = term_buf.copy()
+        truncated = trunc_buf.copy()
+        info = self._info()
+        done = terminated | truncated
+        if done.any():
+            idx = np.flatnonzero(done)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            final_info: dict[str, Any] = {}
+            for i in idx:
+                final_obs[i] = obs[i].copy()
+            for k in INFO_KEYS:
+                v = info[k]
+                final_info[k] = np.where(done, v, np.zeros_like(v))
+                final_info[f"_{k}"] = done.copy()
+                v[idx] = 0
+                info[f"_{k}"] = ~done
+            seeds = [self._next_seed(int(i)) for i in idx]
+            fresh = self.sim.reset_subset(idx, seeds)
+            obs[idx] = fresh[idx]
+            info["final_obs"] = final_obs
+            info["_final_obs"] = done.copy()
+            info["final_info"] = final_info
+            info["_final_info"] = done.copy()
+        return obs, rewards, terminated, truncated, info
+
+    def render(self) -> tuple[npt.NDArray[np.uint8], ...] | None:
+        """One (H, W, 3) uint8 frame per env (``render_mode="rgb_array"``); ``None``, with a
+        warning, when the env was made without a render mode."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "render() called on an irondog vector env made with render_mode=None; "
+                "make it with render_mode='rgb_array'"
+            )
+            return None
+        return tuple(self._frames.frame(self.sim, i) for i in range(self.num_envs))
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Drop the renderer."""
+        self._frames.close()
+
+
+def _fmt(x: float) -> str:
+    return f"{x:g}"
+
+
+def _obs_table() -> str:
+    rows = ["| Index | Name | Meaning | Unit |", "|-------|------|---------|------|"]
+    start = 0
+    for name, size, unit, meaning in _native.OBS_LAYOUT:
+        span = f"{start}" if size == 1 else f"{start}–{start + size - 1}"
+        rows.append(f"| {span} | `{name}` | {meaning} | {unit} |")
+        start += size
+    return "\n".join(rows)
+
+
+def _action_table(foot_scale: float, joint_scale: float) -> str:
+    rows = [
+        "| Index | `residual_foot` | `residual_joint` | `joint` |",
+        "|-------|-----------------|------------------|---------|",
+    ]
+    for i, joint in enumerate(_native.JOINT_NAMES):
+        leg = _native.LEG_NAMES[i // 3]
+        axis = "xyz"[i % 3]
+        rows.append(
+            f"| {i} | {leg} foot target {axis} offset, ±{_fmt(foot_scale)} m | "
+            f"`{joint}` target offset, ±{_fmt(joint_scale)} rad | "
+            f"`{joint}` target across its joint range |"
+        )
+    return "\n".join(rows)
+
+
+_TERM_DOCS: dict[str, str] = {
+    "reward_tracking_lin_vel": (
+        "exp(−|v_cmd − v|² / σ²) with v the trunk's (x, y) velocity in the heading frame and "
+        "σ = `task.reward.tracking_sigma` = {tracking_sigma} m/s"
+    ),
+    "reward_tracking_yaw_rate": (
+        "exp(−(ω_cmd − ω_z)² / σ²) with σ = `task.reward.yaw_tracking_sigma` = "
+        "{yaw_tracking_sigma} rad/s"
+    ),
+    "cost_orientation": "(roll² + pitch²) of the trunk (rad²)",
+    "cost_height": "(trunk height above the ground − the standing height)² (m²)",
+    "cost_energy": "Σ |servo torque × servo speed| over the 12 servos (W)",
+    "cost_action_rate": "Σ (action − previous action)² over the 12 components",
+    "cost_foot_slip": "Σ over the feet in contact of their horizontal speed² (m²/s²)",
+    "reward_alive": "1 on every step that does not end in a fall (0 on the falling step)",
+}
+
+
+def _rewards_list(reward: dict[str, Any]) -> str:
+    lines = []
+    for term in _native.REWARD_TERMS:
+        key = term.split("_", 1)[1]
+        scale = _fmt(float(reward["scales"][key]))
+        text = _TERM_DOCS[term].format(
+            tracking_sigma=_fmt(float(reward["tracking_sigma"])),
+            yaw_tracking_sigma=_fmt(float(reward["yaw_tracking_sigma"])),
+        )
+        lines.append(
+            f"- `{term}` (info `reward/{term}`): `task.reward.scales.{key}` = {scale} × {text}."
+        )
+    return "\n".join(lines)
+
+
+def _args_table(threads_default: str) -> str:
+    rows = [
+        ("action_mode", "str", '"residual_foot"', f"one of {ACTION_MODES} (see Action Space)"),
+        ("terrain", "str", '"flat"', f"one of {TERRAINS}; `task.terrain` sets their sizes"),
+        (
+            "config",
+            "None, path or dict",
+            "None",
+            'a TOML file or dotted overrides, e.g. `{"task.reward.scales.energy": -1e-3}`; '
+            "bad keys or values raise `irondog.ConfigError`",
+        ),
+        ("num_threads", "int", threads_default, "the native batch's threads; 0 means all cores"),
+        (
+            "render_mode",
+            "None or str",
+            "None",
+            '`"rgb_array"`: `render()` returns frames of `irondog.render.Renderer`',
+        ),
+        (
+            "max_episode_steps",
+            "int or None",
+            "None",
+            "the episode limit in control steps; `None` keeps the config's (shipped: 1000)",
+        ),
+        ("gait", "str", '"trot"', f"the baseline's gait pattern, one of {GAITS}"),
+    ]
+    lines = ["| Parameter | Type | Default | Description |", "|---|---|---|---|"]
+    lines += [f"| `{a}` | {t} | `{d}` | {text} |" for a, t, d, text in rows]
+    return "\n".join(lines)
+
+
+def _doc(vector: bool) -> str:
+    task = _task_config(default_robot())
+    act = task["action"]
+    term = task["termination"]
+    cmd = task["commands"]
+    dt = float(task["control_dt"])
+    limit = int(task["max_episode_steps"])
+    if vector:
+        what = (
+            "N Iron Dog Mini robots (``num_envs``) stepped by one call into the native Rust batch "
+            "(``self.sim``, an ``irondog._native.BatchSim``), which releases the GIL and runs the "
+            "worlds on ``num_threads`` rayon threads. Env i's rollout does not depend on N or the "
+            "thread count: it equals a :class:`TrotEnv` reset with seed s + i."
+        )
+        spaces_text = (
+            "``single_action_space`` is ``Box(-1, 1, (12,), float32)`` and ``action_space`` its "
+            "batch, ``Box(-1, 1, (N, 12), float32)``; ``single_observation_space`` is "
+            "``Box(-inf, inf, (55,), float32)`` and ``observation_space`` ``(N, 55)``."
+        )
+        autoreset = (
+            "\n### Autoreset\n"
+            "Only ``AutoresetMode.SAME_STEP`` is offered (``metadata['autoreset_mode']``). On a "
+            "step where env i terminates or truncates it is reset inside that step: its row of the "
+            "returned observations is the new episode's first observation, "
+            "``info['final_obs'][i]`` and ``info['final_info']`` (with the masks ``_final_obs``, "
+            "``_final_info`` and ``final_info['_<key>']``) hold the finished episode's last "
+            "observation and step info, and the step keys of ``info`` are masked out (``_<key>`` "
+            "False, value 0) for env i, as Gymnasium's ``SyncVectorEnv`` does in this mode with a "
+            "reset that returns an empty info. Env i's k-th automatic reset is seeded by the k-th "
+            "draw of its own seed stream (``np_random(s + i)``), independent of N and threads.\n"
+        )
+        info_text = (
+            "``info`` is a dict of (N,) arrays with the ``_<key>`` masks of Gymnasium's vector "
+            "convention; rewards are float64 (N,), flags bool (N,)."
+        )
+        threads_default = "0"
+    else:
+        what = (
+            "One Iron Dog Mini robot over a native batch of one (``self.sim``, an "
+            "``irondog._native.BatchSim`` with ``num_envs=1``)."
+        )
+        spaces_text = (
+            "The action space is ``Box(-1, 1, (12,), float32)`` and the observation space "
+            "``Box(-inf, inf, (55,), float32)``."
+        )
+        autoreset = ""
+        info_text = "``info`` is a dict of Python scalars."
+        threads_default = "1"
+    return f"""{"TrotVectorEnv" if vector else "TrotEnv"}: the Iron Dog Mini trot task.
+
+## Description
+{what} The robot (2.57 kg, 12 servos, the knee driven through a Watt six-bar) follows a
+velocity command with a 14-point Bezier gait (``gait``: trot by default); the policy acts at
+{_fmt(1.0 / dt)} Hz (``dt`` = {_fmt(dt)} s) on top of that baseline, while the physics (rapier3d)
+runs at ``physics_dt`` with the servo model (PD, torque-speed limit, latency). In the residual
+action modes the zero action *is* the Bezier trot (:class:`irondog.policies.BezierTrot`).
+
+The native batch already uses the cores: do not wrap these envs in SB3's ``SubprocVecEnv`` or
+Gymnasium's ``AsyncVectorEnv`` (the processes would compete for the same cores); use
+``gymnasium.make_vec(..., vectorization_mode="vector_entry_point")`` or
+``irondog.sb3.IronDogVecEnv``.
+
+## Action Space
+{spaces_text} Components outside [−1, 1] are clipped to it (in Rust); an action of the wrong
+shape, a non-numeric dtype or a NaN/inf raises ``ValueError`` (``action: expected shape (12,),
+got (11,)``; ``actions: expected shape (N, 12), got ...`` for the vector env) and leaves the
+state unchanged. The meaning depends on ``action_mode``:
+
+{_action_table(float(act["foot_scale"]), float(act["joint_scale"]))}
+
+``residual_foot`` offsets the baseline's foot targets (trunk frame, before the leg IK) by
+``task.action.foot_scale`` per unit; ``residual_joint`` offsets the baseline's joint targets by
+``task.action.joint_scale`` per unit; ``joint`` maps −1 … 1 linearly onto each joint's limits.
+``info['clamped_legs']`` counts the legs whose targets were clamped to the workspace or limits.
+
+## Observation Space
+{OBS_SIZE} float32 values (``irondog.OBS_LAYOUT``), sensor readings as the robot has them:
+
+{_obs_table()}
+
+## Rewards
+The reward is the sum of the weighted terms below (``irondog.REWARD_TERMS``; ``reward_*`` are
+positive, ``cost_*`` have negative weights), each also in ``info`` under ``reward/<term>``.
+Weights are the shipped config's ``task.reward.scales`` (change them with ``config``):
+
+{_rewards_list(task["reward"])}
+
+## Starting State
+The robot stands in the Table 5 pose (femur ±45°, tibia 90°) on the ground, each joint offset by
+uniform noise in ±0.02 rad, at rest. The episode's seed draws the velocity command uniformly from
+``task.commands`` (shipped: vx {cmd["vx"]} m/s, vy {cmd["vy"]} m/s, yaw rate {cmd["yaw_rate"]}
+rad/s), the IMU and encoder biases (``task.sensors``), the domain randomization
+(``task.randomization``, off in the shipped config) and, for ``terrain="rough"``, the
+heightfield.
+
+## Episode End
+### Termination
+The robot falls (its trunk centre is less than ``task.termination.min_height`` =
+{_fmt(float(term["min_height"]))} m above the ground, or |roll| or |pitch| exceeds
+``task.termination.max_tilt`` = {_fmt(float(term["max_tilt"]))} rad), or the simulation becomes
+numerically unstable (``info['sim_unstable']``, a zero observation and reward).
+### Truncation
+After ``max_episode_steps`` control steps (shipped: {limit}, i.e. {_fmt(limit * dt)} s), counted
+in Rust. ``irondog/Trot-v0`` is registered without a Gymnasium ``TimeLimit``. Note that
+``gymnasium.make(..., max_episode_steps=n)`` is consumed by Gymnasium itself (it adds a
+``TimeLimit(n)`` and does not reach the env, which keeps its own limit); set the env's limit with
+``config={{"task.max_episode_steps": n}}``, or with ``max_episode_steps`` in ``make_vec`` with
+the vector entry point or when constructing the class directly.
+{autoreset}
+## Arguments
+``gymnasium.make("irondog/Trot-v0", **kw)``, ``gymnasium.make_vec("irondog/Trot-v0",
+num_envs=N, vectorization_mode="vector_entry_point", **kw)``, or the class directly:
+
+{_args_table(threads_default)}
+
+Bad values raise ``ValueError`` naming the argument with what was expected and what was given.
+``dt`` (the control step, s), ``physics_dt`` (s), ``max_episode_steps`` and ``sim`` are
+attributes. ``reset(seed=s)`` seeds the episode and ``np_random``; ``reset()`` continues the seed
+stream, so episodes differ yet are reproducible after a seeded reset. ``reset`` returns an empty
+``info``. {info_text} Step ``info`` keys: {", ".join(f"``{k}``" for k in INFO_KEYS)}.
+
+## Version History
+* v0: initial version.
+"""
+
+
+TrotEnv.__doc__ = _doc(vector=False)
+TrotVectorEnv.__doc__ = _doc(vector=True)
+
+__all__ = [
+    "ACTION_MODES",
+    "GAITS",
+    "INFO_KEYS",
+    "RENDER_MODES",
+    "REWARD_INFO_KEYS",
+    "TERRAINS",
+    "TrotEnv",
+    "TrotVectorEnv",
+]
