@@ -2,8 +2,8 @@
 
 ``irondog.kinematics``, ``irondog.sixbar`` and ``irondog.gait`` hold the robot's maths;
 ``irondog.urdf()`` exports the robot. Names and the joint order come from the Rust core.
-Importing irondog registers the Gymnasium environment ``irondog/Trot-v0``
-(:mod:`irondog.envs`) when gymnasium is installed.
+Importing irondog registers the Gymnasium environments ``irondog/Trot-v0`` (:mod:`irondog.envs`)
+and ``irondog/Balance-v0`` (:mod:`irondog.balance`) when gymnasium is installed.
 """
 
 from __future__ import annotations
@@ -48,21 +48,24 @@ ENV_ID: str = "irondog/Trot-v0"
 
 
 def _register_envs() -> None:
-    """Register :data:`ENV_ID` (once) if gymnasium is installed; it is not a hard dependency."""
+    """Register :data:`ENV_ID` and ``irondog/Balance-v0`` (once) if gymnasium is installed; it
+    is not a hard dependency."""
     try:
         import gymnasium
     except ImportError:
         return
-    if ENV_ID in gymnasium.registry:
-        return
-    # No TimeLimit: the Rust env truncates at task.max_episode_steps itself.
-    gymnasium.register(
-        id=ENV_ID,
-        entry_point="irondog.envs:TrotEnv",
-        vector_entry_point="irondog.envs:TrotVectorEnv",
-        max_episode_steps=None,
-        nondeterministic=False,
-    )
+    if ENV_ID not in gymnasium.registry:
+        # No TimeLimit: the Rust env truncates at task.max_episode_steps itself.
+        gymnasium.register(
+            id=ENV_ID,
+            entry_point="irondog.envs:TrotEnv",
+            vector_entry_point="irondog.envs:TrotVectorEnv",
+            max_episode_steps=None,
+            nondeterministic=False,
+        )
+    from irondog import balance
+
+    balance.register()
 
 
 _register_envs()

@@ -1,5 +1,6 @@
 //! The 14-point Bezier swing (Section 3.3, Eq. 41–44, Table 3), the stance phase, the trot, pace
-//! and creep schedules, and the mapping from a body velocity command to per-leg foot targets.
+//! and creep schedules, the standing "pattern" (all four feet held, for body pose and balance),
+//! and the mapping from a body velocity command to per-leg foot targets.
 //!
 //! # Axes of Table 3
 //! Table 3 gives the swing in a sagittal (a, d) plane in mm. `d` is vertical, the foot's height
@@ -232,22 +233,45 @@ pub enum Pattern {
     /// lift-off is followed by the fore leg of the same side). Duty factor 0.75, so exactly one
     /// foot is in the air at any time and three support the trunk.
     Creep,
+    /// Standing: no leg swings. Every foot holds its neutral point (the stance line's middle,
+    /// [`Gait::neutral_feet`]), the phase is 0 for every leg at all times, the duty factor is 1
+    /// and the command is ignored (any finite command is accepted; it gives no step). Its
+    /// limits ([`STAND_LIMITS`]) are zero.
+    Stand,
 }
+
+/// The timing and command limits of [`Pattern::Stand`]: no step, so no command range; the period
+/// (1 s) only scales the constant phase.
+pub const STAND_LIMITS: PatternConfig = PatternConfig {
+    period: 1.0,
+    max_vx: 0.0,
+    max_vy: 0.0,
+    max_yaw_rate: 0.0,
+};
 
 impl Pattern {
     /// All patterns.
-    pub const ALL: [Pattern; 3] = [Pattern::Trot, Pattern::Pace, Pattern::Creep];
+    pub const ALL: [Pattern; 4] = [Pattern::Trot, Pattern::Pace, Pattern::Creep, Pattern::Stand];
+
+    /// The patterns that step (all but [`Pattern::Stand`]).
+    pub const WALKING: [Pattern; 3] = [Pattern::Trot, Pattern::Pace, Pattern::Creep];
 
     /// The valid names, as [`Pattern::from_name`] accepts them.
-    pub const NAMES: [&'static str; 3] = ["trot", "pace", "creep"];
+    pub const NAMES: [&'static str; 4] = ["trot", "pace", "creep", "stand"];
 
-    /// The pattern of this name (`trot`, `pace` or `creep`).
+    /// The pattern of this name (`trot`, `pace`, `creep` or `stand`).
     pub fn from_name(name: &str) -> Result<Pattern> {
         Pattern::NAMES
             .iter()
             .position(|n| *n == name)
             .map(|i| Pattern::ALL[i])
-            .ok_or_else(|| bad_arg("pattern", "one of trot, pace, creep", format!("`{name}`")))
+            .ok_or_else(|| {
+                bad_arg(
+                    "pattern",
+                    "one of trot, pace, creep, stand",
+                    format!("`{name}`"),
+                )
+            })
     }
 
     /// The pattern's name.
@@ -260,6 +284,7 @@ impl Pattern {
         match self {
             Pattern::Trot | Pattern::Pace => 0.5,
             Pattern::Creep => 0.75,
+            Pattern::Stand => 1.0,
         }
     }
 
@@ -269,6 +294,7 @@ impl Pattern {
             Pattern::Trot => [0.0, 0.5, 0.5, 0.0],
             Pattern::Pace => [0.0, 0.5, 0.0, 0.5],
             Pattern::Creep => [0.0, 0.5, 0.75, 0.25],
+            Pattern::Stand => [0.0; 4],
         }
     }
 }
@@ -414,6 +440,7 @@ impl GaitConfig {
             Pattern::Trot => &self.trot,
             Pattern::Pace => &self.pace,
             Pattern::Creep => &self.creep,
+            Pattern::Stand => &STAND_LIMITS,
         }
     }
 
@@ -567,9 +594,12 @@ impl Gait {
         self.max_step
     }
 
-    /// A pattern's period and command limits.
+    /// A pattern's period and command limits ([`STAND_LIMITS`] for [`Pattern::Stand`]).
     pub fn limits(&self, pattern: Pattern) -> &PatternConfig {
-        &self.patterns[pattern as usize]
+        match pattern {
+            Pattern::Stand => &STAND_LIMITS,
+            p => &self.patterns[p as usize],
+        }
     }
 
     /// The cycle period of a pattern (s). Periods are per pattern so that all three swing for
@@ -598,6 +628,9 @@ impl Gait {
     }
 
     fn phase_unchecked(&self, t: f64, pattern: Pattern) -> [f64; 4] {
+        if pattern == Pattern::Stand {
+            return [0.0; 4];
+        }
         let cycles = (t / self.period(pattern)).rem_euclid(1.0);
         pattern.offsets().map(|o| {
             let p = (cycles - o).rem_euclid(1.0);
@@ -612,10 +645,12 @@ impl Gait {
         Ok(self.phase(t, pattern)?.map(|p| p < swing))
     }
 
-    /// Check a command: finite and within the pattern's limits.
+    /// Check a command: finite and within the pattern's limits ([`Pattern::Stand`] ignores the
+    /// command, so only finiteness is checked).
     pub fn check_command(&self, pattern: Pattern, cmd: &Command) -> Result<()> {
         let lim = self.limits(pattern);
         let p = pattern.name();
+        let stand = pattern == Pattern::Stand;
         for (arg, v, max, unit, key) in [
             ("cmd.vx", cmd.vx, lim.max_vx, "m/s", "max_vx"),
             ("cmd.vy", cmd.vy, lim.max_vy, "m/s", "max_vy"),
@@ -630,7 +665,7 @@ impl Gait {
             if !v.is_finite() {
                 return Err(bad_arg(arg, format!("a finite number ({unit})"), v));
             }
-            if v.abs() > max {
+            if !stand && v.abs() > max {
                 return Err(bad_arg(
                     arg,
                     format!("|value| <= {max} {unit} (gait.{p}.{key})"),
@@ -641,7 +676,8 @@ impl Gait {
         Ok(())
     }
 
-    /// The command clamped into the pattern's limits. Errors only if a component is not finite.
+    /// The command clamped into the pattern's limits (to zero for [`Pattern::Stand`]). Errors only
+    /// if a component is not finite.
     pub fn clamp_command(&self, pattern: Pattern, cmd: &Command) -> Result<Command> {
         let lim = self.limits(pattern);
         let c = Command::new(
@@ -654,6 +690,9 @@ impl Gait {
     }
 
     fn step_unchecked(&self, pattern: Pattern, cmd: &Command, leg: Leg) -> [f64; 2] {
+        if pattern == Pattern::Stand {
+            return [0.0, 0.0];
+        }
         let r = self.neutral[leg.index()];
         let t_stance = self.stance_duration(pattern);
         // The ground velocity of the trunk point above the foot: v + ω ẑ × r.
@@ -719,7 +758,9 @@ impl Gait {
 
     /// The four foot targets at time `t` (s) for `pattern` and `cmd`: trunk frame (m), leg order,
     /// ready for `leg_ik`. Errors if `t` is not finite or the command is not finite or outside
-    /// the pattern's limits ([`Gait::clamp_command`] clamps). No allocation.
+    /// the pattern's limits ([`Gait::clamp_command`] clamps). For [`Pattern::Stand`] they are the
+    /// stance's touchdown points at a zero step (the neutral feet, on the stance line) at every
+    /// `t`, whatever the command. No allocation.
     pub fn foot_targets(
         &self,
         t: f64,

@@ -301,7 +301,7 @@ fn every_default_target_is_reachable_over_the_command_range() {
     let m = model();
     let g = gait("default");
     g.verify_reachable(&m, 400).unwrap();
-    for p in Pattern::ALL {
+    for p in Pattern::WALKING {
         let period = g.period(p);
         for cmd in grid(g.limits(p)) {
             for i in 0..400 {
@@ -321,7 +321,7 @@ fn peak_joint_speeds_at_the_corners_are_within_the_servo_no_load_speed() {
     let m = model();
     let g = gait("default");
     let mut peak = [0.0f64; 3];
-    for p in Pattern::ALL {
+    for p in Pattern::WALKING {
         let lim = g.limits(p);
         let period = g.period(p);
         for corner in 0..8 {
@@ -363,7 +363,7 @@ fn peak_joint_speeds_at_the_corners_are_within_the_servo_no_load_speed() {
 #[test]
 fn the_stance_moves_the_foot_back_linearly_at_the_commanded_ground_speed() {
     let g = gait("default");
-    for p in Pattern::ALL {
+    for p in Pattern::WALKING {
         let lim = g.limits(p).clone();
         let cmd = Command::new(0.8 * lim.max_vx, -0.6 * lim.max_vy, 0.7 * lim.max_yaw_rate);
         let period = g.period(p);
@@ -401,7 +401,7 @@ fn the_stance_moves_the_foot_back_linearly_at_the_commanded_ground_speed() {
 fn the_foot_path_is_continuous_at_lift_off_and_touchdown() {
     for preset in ["default", "paper"] {
         let g = gait(preset);
-        for p in Pattern::ALL {
+        for p in Pattern::WALKING {
             let lim = g.limits(p).clone();
             let period = g.period(p);
             for cmd in [
@@ -430,7 +430,7 @@ fn the_foot_path_is_continuous_at_lift_off_and_touchdown() {
 fn zero_command_steps_in_place_with_no_net_displacement() {
     let g = gait("default");
     let clearance = GaitConfig::iron_dog_mini().clearance;
-    for p in Pattern::ALL {
+    for p in Pattern::WALKING {
         let period = g.period(p);
         let mut z_max = [f64::MIN; 4];
         for i in 0..1000 {
@@ -633,7 +633,7 @@ fn commands_outside_the_limits_or_not_finite_are_errors() {
 #[test]
 fn the_corner_steps_fit_max_step() {
     let g = gait("default");
-    for p in Pattern::ALL {
+    for p in Pattern::WALKING {
         let lim = g.limits(p).clone();
         let cmd = Command::new(lim.max_vx, lim.max_vy, lim.max_yaw_rate);
         let s = g.step_vectors(p, &cmd).unwrap();
@@ -715,4 +715,51 @@ fn an_unreachable_config_fails_verification() {
         g.verify_reachable(&m, 1).unwrap_err(),
         Error::InvalidArgument { .. }
     ));
+}
+
+#[test]
+fn stand_holds_the_neutral_feet_with_a_constant_phase() {
+    for preset in ["default", "paper"] {
+        let g = gait(preset);
+        let p = Pattern::Stand;
+        assert_eq!(Pattern::from_name("stand").unwrap(), p);
+        assert_eq!(p.name(), "stand");
+        assert_eq!(p.duty(), 1.0);
+        assert_eq!(g.swing_duration(p), 0.0);
+        let touchdown = g.shape()[N_POINTS - 1][1];
+        // Any finite command is accepted and ignored; the command limits are zero.
+        let lim = g.limits(p).clone();
+        assert_eq!((lim.max_vx, lim.max_vy, lim.max_yaw_rate), (0.0, 0.0, 0.0));
+        let cmds = [Command::ZERO, Command::new(0.15, -0.1, 0.5)];
+        for cmd in cmds {
+            assert_eq!(g.step_vectors(p, &cmd).unwrap(), [[0.0; 2]; 4]);
+            assert_eq!(g.clamp_command(p, &cmd).unwrap(), Command::ZERO);
+            for t in [0.0, 0.37, 12.5, -3.0, 1e9] {
+                assert_eq!(g.phase(t, p).unwrap(), [0.0; 4]);
+                assert_eq!(g.in_swing(t, p).unwrap(), [false; 4]);
+                let feet = g.foot_targets(t, p, &cmd).unwrap();
+                for leg in Leg::ALL {
+                    let n = g.neutral_feet()[leg.index()];
+                    let want = n + Vector3::new(0.0, 0.0, touchdown);
+                    assert!((feet[leg.index()] - want).norm() < 1e-15, "{preset} {leg}");
+                }
+            }
+        }
+        let e = g
+            .foot_targets(0.0, p, &Command::new(f64::NAN, 0.0, 0.0))
+            .unwrap_err();
+        assert_eq!(arg_of(&e), "cmd.vx");
+    }
+    // The default preset stands on the stance line through the standing feet shifted by
+    // stance_x_offset, within the joint limits.
+    let m = model();
+    let g = gait("default");
+    let feet = g.foot_targets(0.0, Pattern::Stand, &Command::ZERO).unwrap();
+    let cfg = GaitConfig::iron_dog_mini();
+    for leg in Leg::ALL {
+        let want = standing_feet(&m)[leg.index()]
+            + Vector3::new(cfg.stance_x_offset, 0.0, cfg.stance_z_offset);
+        assert!((feet[leg.index()] - want).norm() < 1e-12, "{leg}");
+        leg_ik(&m, leg, feet[leg.index()]).unwrap();
+    }
 }
