@@ -106,13 +106,18 @@ impl ServoParams {
         self.torque_scaled(target, angle, omega, 1.0)
     }
 
-    /// [`ServoParams::torque`] with the stall torque scaled by `strength`.
-    pub fn torque_scaled(&self, target: f64, angle: f64, omega: f64, strength: f64) -> f64 {
+    /// The proportional torque kp·e (N·m), the deadband applied to the error e.
+    pub fn proportional(&self, target: f64, angle: f64) -> f64 {
         let mut e = target - angle;
         if self.deadband > 0.0 {
             e = e.signum() * (e.abs() - self.deadband).max(0.0);
         }
-        let tau = self.kp * e - self.kd * omega;
+        self.kp * e
+    }
+
+    /// [`ServoParams::torque`] with the stall torque scaled by `strength`.
+    pub fn torque_scaled(&self, target: f64, angle: f64, omega: f64, strength: f64) -> f64 {
+        let tau = self.proportional(target, angle) - self.kd * omega;
         // lo <= hi always (both within [−τs, τs]; beyond 2·ω0 both are the braking −τs·sign ω).
         let [lo, hi] = self.torque_bounds(omega).map(|b| b * strength);
         if tau.is_nan() { 0.0 } else { tau.clamp(lo, hi) }
@@ -227,6 +232,27 @@ impl ServoBank {
         self.active.copy_from_slice(targets);
     }
 
+    /// Servo `i`'s torque split for an implicit damping term of coefficient `kd` (N·m·s/rad):
+    /// `(kp·e, true)` when the whole torque kp·e − kd·ω lies within the speed-derated bounds
+    /// (the caller then applies the damping −kd·ω implicitly, at the end-of-step speed), or
+    /// `(τ, false)` with the clamped torque τ when it saturates (no damping term then: the
+    /// torque is the bound). `None` if there is no servo `i`.
+    pub fn torque_split(&self, i: usize, angle: f64, omega: f64, kd: f64) -> Option<(f64, bool)> {
+        let t = *self.active.get(i)?;
+        let k = self.strength.get(i).copied().unwrap_or(1.0);
+        let p = &self.params;
+        let kp_e = p.proportional(t, angle);
+        let tau = kp_e - kd * omega;
+        let [lo, hi] = p.torque_bounds(omega).map(|b| b * k);
+        if tau.is_nan() {
+            Some((0.0, false))
+        } else if (lo..=hi).contains(&tau) {
+            Some((kp_e, true))
+        } else {
+            Some((tau.clamp(lo, hi), false))
+        }
+    }
+
     /// The torque (N·m) of servo `i` at its shaft angle and speed; `None` if there is no
     /// servo `i`.
     pub fn torque(&self, i: usize, angle: f64, omega: f64) -> Option<f64> {
@@ -268,6 +294,24 @@ mod tests {
         assert_eq!(b.active_targets(), &[0.0]);
         b.command(&[3.0])?;
         assert_eq!(b.active_targets(), &[1.0]);
+        Ok(())
+    }
+
+    #[test]
+    fn torque_split_leaves_damping_implicit_only_within_the_bounds() -> Result<()> {
+        let p = params();
+        let b = ServoBank::new(p.clone(), &[0.01])?;
+        // Within the bounds: the proportional part, the damping left to the integrator.
+        assert_eq!(b.torque_split(0, 0.0, 0.5, p.kd), Some((p.kp * 0.01, true)));
+        // Saturated: the clamped torque, exactly what `torque` gives, and no damping term.
+        let b = ServoBank::new(p.clone(), &[0.5])?;
+        let (t, implicit) = b.torque_split(0, 0.0, 1.0, p.kd).ok_or(Error::Unstable {
+            message: "no servo 0".to_string(),
+        })?;
+        assert!(!implicit);
+        assert_eq!(Some(t), b.torque(0, 0.0, 1.0));
+        assert!((t - p.stall_torque * (1.0 - 1.0 / p.no_load_speed)).abs() < 1e-12);
+        assert_eq!(b.torque_split(1, 0.0, 0.0, p.kd), None);
         Ok(())
     }
 

@@ -6,9 +6,10 @@
 //! The ground is one collider ([`Ground`]): the halfspace z = 0, a rapier heightfield built from
 //! a [`Heightfield`] (turned +90° about x, since parry's heightfields are y-up), an inclined
 //! halfspace, or a halfspace on a kinematic body whose rotation follows [`tilt_at`] (set before
-//! every physics step, so contacts see the platform's velocity). On uneven ground the robot is
-//! raised so that no standing foot starts below it. A foot is in contact when a narrow-phase
-//! contact point of its sphere is within [`CONTACT_TOLERANCE`]. Link mass scales (inertias
+//! every physics step, so contacts see the platform's velocity). On a slope the robot starts
+//! aligned with it (the trunk pitched nose-up by the slope angle, every foot just touching);
+//! on rough ground it is raised so that no standing foot starts below it. A foot is in contact
+//! when a narrow-phase contact point of its sphere is within [`CONTACT_TOLERANCE`]. Link mass scales (inertias
 //! scale with them), a trunk payload (a point mass at the trunk centre) and per-servo
 //! stall-torque scales are [`WorldParams`] fields, fixed when the world is built; a push
 //! ([`RobotWorld::apply_push`]) adds to the floating root's generalized velocity. Before and
@@ -40,6 +41,8 @@
 //! | Split at a 0.05 kg hip body welded to the trunk (all joints multibody DoFs; tried, removed) | 2–5 ms | 1–8 | 42–63 | 10–27 | no (drift 3–15 mm) | – |
 //! | Impulse | 2 ms | 4–8 | 16–20 | 8–10 | yes | no fall |
 //! | Impulse | 4–5 ms | 1–8 | 16–33 | 4–7 | no | falls (PGS < 8) |
+//! | Multibody, [`ServoIntegration::ImplicitDamping`] | 6.7 ms | 4 | 59 | 9 | yes | no fall (0.50 m, roll 7.4°, pitch 8.2°) |
+//! | Multibody, [`ServoIntegration::ImplicitDamping`] | 10 ms | 4–8 | – | – | yes | no fall, but walks backward (−0.40 / −0.12 m, pitch 14 / 11°) |
 //!
 //! The default is the multibody at 5 ms with 4 internal PGS iterations: the fastest per
 //! simulated second among the formulations that keep the servo physics honest. Impulse joints at
@@ -47,9 +50,16 @@
 //! be baked into link inertias, which puts 4 × 2·10⁻³ kg·m² of spurious roll inertia on the trunk
 //! (its own is 1.8·10⁻³). About 70% of a multibody step is rapier's multibody maths
 //! (`quadform`, `update_mass_matrix`, LU); our servo and six-bar code is about 3%.
-//! The 5 ms limit is the explicit servo damping: kd·dt/J_eff approaches 2 above it. Split
-//! fails earlier because its coxa armature is baked into the coxa link, so the coxa's motion
-//! relative to the light trunk (roll inertia 1.8·10⁻³ kg·m²) has an effective inertia below J.
+//! The 5 ms limit is the explicit servo damping: kd·dt/J_eff approaches 2 above it. With the
+//! damping integrated implicitly ([`ServoIntegration::ImplicitDamping`]: rapier's multibody DoF
+//! damping, which adds kd·dt to the mass matrix diagonal, while a servo is not saturated) the
+//! robot stands to the same bar at 6.7 ms and 10 ms and trots at 6.7 ms (64 seeded 20 s
+//! episodes of `tests/walking.rs`, no fall, pitch −13.1…5.2° against −8.8…4.7° at 5 ms); at
+//! 10 ms the explicit spring (√(kp/J_eff)·dt near 2) spoils the trot. It is not the default:
+//! the 5 ms explicit law is the one the servo tests pin, and the gain is 3 instead of 4 steps
+//! per control step (docs/performance.md). Split fails earlier because its coxa armature is
+//! baked into the coxa link, so the coxa's motion relative to the light trunk (roll inertia
+//! 1.8·10⁻³ kg·m²) has an effective inertia below J.
 //!
 //! # Actuation (the six-bar and virtual work)
 //! The coxa and femur servos turn their joints directly: servo angle = joint angle, and the servo
@@ -176,6 +186,26 @@ pub struct WorldParams {
     /// Offsets (rad, `JOINT_NAMES` order, each within ±0.2) added to the standing pose at the
     /// start; the servos hold the offset pose. Default all 0.
     pub joint_offset: [f64; 12],
+    /// How the servo law is integrated. Default [`ServoIntegration::Explicit`].
+    pub servo_integration: ServoIntegration,
+}
+
+/// How the servo law τ = kp·e − kd·ṡ is integrated over a physics step (see the module doc).
+/// The implicit form uses rapier's multibody DoF damping, which rapier integrates at the
+/// end-of-step speed (it adds damping·dt to the mass matrix diagonal); it applies only to legs
+/// whose three joints are multibody DoFs, and only while a servo is not saturated (a saturated
+/// servo's torque is its bound, applied explicitly). The tibia servo's damping block on
+/// (femur, knee) is split: its diagonal implicit, its off-diagonal terms explicit. The reported
+/// servo torque is kp·e − kd·ṡ at the start-of-step speed, within the bounds; the applied damping
+/// uses the end-of-step speed, so the applied torque can differ from it by kd·Δṡ.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ServoIntegration {
+    /// Both terms from the start-of-step state (kd·dt/J_eff must stay below 2: dt ≤ 5 ms).
+    Explicit,
+    /// The damping −kd·ṡ at the end-of-step speed, the spring explicit (ω·dt = √(kp/J_eff)·dt
+    /// must stay below 2). Stands and trots without a fall at 6.7 ms; at 10 ms it stands, but
+    /// the trot walks backward, pitching up to 14°.
+    ImplicitDamping,
 }
 
 impl WorldParams {
@@ -200,6 +230,7 @@ impl WorldParams {
             servo_strength: [1.0; 12],
             ground: Ground::Flat,
             joint_offset: [0.0; 12],
+            servo_integration: ServoIntegration::Explicit,
         }
     }
 
@@ -445,12 +476,23 @@ impl RobotWorld {
         // Height: the lowest foot sphere just touches z = 0 (plus the clearance).
         let feet = Leg::ALL.map(|leg| kinematics::leg_fk(model, leg, q0[leg.index()]));
         let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
-        // On uneven ground, raise the robot so that no standing foot starts below it.
-        let ground_lift = feet
-            .iter()
-            .map(|f| ground_height_at(&params.ground, None, f.x, f.y))
-            .fold(0.0_f64, f64::max);
-        let trunk_z = -lowest + c.legs.foot_radius + params.clearance + ground_lift;
+        let height = -lowest + c.legs.foot_radius + params.clearance;
+        // On a slope the trunk starts aligned with the incline (its z along the slope's normal,
+        // its nose uphill) at `height` above the plane through the origin; on rough ground the
+        // robot is raised so that no standing foot starts below it.
+        let trunk_pose = match &params.ground {
+            Ground::Slope(cfg) => {
+                let r = rot(Vector::Y, -cfg.slope_angle);
+                Pose::from_parts(r * Vector::new(0.0, 0.0, height as f32), r)
+            }
+            ground => {
+                let lift = feet
+                    .iter()
+                    .map(|f| ground_height_at(ground, None, f.x, f.y))
+                    .fold(0.0_f64, f64::max);
+                Pose::from_translation(Vector::new(0.0, 0.0, (height + lift) as f32))
+            }
+        };
 
         let robot_groups =
             InteractionGroups::new(ROBOT_GROUP, GROUND_GROUP, InteractionTestMode::And);
@@ -519,7 +561,6 @@ impl RobotWorld {
         );
 
         // Trunk.
-        let trunk_pose = Pose::from_translation(Vector::new(0.0, 0.0, trunk_z as f32));
         let trunk = bodies.insert(body(
             params.fixed_trunk,
             trunk_pose,
@@ -761,7 +802,11 @@ impl RobotWorld {
             integration,
             pipeline: PhysicsPipeline::new(),
             islands: IslandManager::new(),
-            broad_phase: BroadPhaseBvh::new(),
+            // 14 colliders: the BVH's incremental re-optimization (run every step, since every
+            // leaf moves) buys nothing at this size; the refit still runs.
+            broad_phase: BroadPhaseBvh::with_optimization_strategy(
+                rapier3d::geometry::BvhOptimizationStrategy::None,
+            ),
             narrow_phase: NarrowPhase::new(),
             bodies,
             colliders,
@@ -992,19 +1037,56 @@ impl RobotWorld {
         self.read_joints();
         let ratios = self.read_servos()?;
         let mut tau = self.external_torque;
+        let kd = self.params.servo.kd;
         for leg in Leg::ALL {
             let i = 3 * leg.index();
             let s = leg.side();
-            for k in 0..3 {
-                self.servo_torque[i + k] = self
-                    .servos
-                    .torque(i + k, self.servo_angle[i + k], self.servo_speed[i + k])
-                    .unwrap_or(0.0);
-            }
             let r = ratios[leg.index()];
-            tau[i] += self.servo_torque[i];
-            tau[i + 1] += self.servo_torque[i + 1] - s * self.servo_torque[i + 2];
-            tau[i + 2] += self.servo_torque[i + 2] / r;
+            let implicit = self.params.servo_integration != ServoIntegration::Explicit
+                && self.armature[i..i + 3]
+                    .iter()
+                    .all(|a| matches!(a, ArmatureSlot::Dof { .. }));
+            // The torque applied explicitly by each servo, and whether its damping is implicit.
+            let mut explicit = [0.0; 3];
+            let mut damped = [false; 3];
+            for k in 0..3 {
+                let (a, w) = (self.servo_angle[i + k], self.servo_speed[i + k]);
+                let split = if implicit {
+                    self.servos.torque_split(i + k, a, w, kd)
+                } else {
+                    self.servos.torque(i + k, a, w).map(|t| (t, false))
+                };
+                let (t, d) = split.unwrap_or((0.0, false));
+                explicit[k] = t;
+                damped[k] = d;
+                self.servo_torque[i + k] = if d { t - kd * w } else { t };
+            }
+            tau[i] += explicit[0];
+            tau[i + 1] += explicit[1] - s * explicit[2];
+            tau[i + 2] += explicit[2] / r;
+            if implicit {
+                // Diagonal damping per DoF; the tibia servo's off-diagonal terms stay explicit.
+                let mut damp = [0.0; 3];
+                if damped[0] {
+                    damp[0] = kd;
+                }
+                if damped[1] {
+                    damp[1] += kd;
+                }
+                if damped[2] {
+                    damp[1] += kd;
+                    damp[2] = kd / (r * r);
+                    tau[i + 1] += kd * s * self.qd[i + 2] / r;
+                    tau[i + 2] += kd * s * self.qd[i + 1] / r;
+                }
+                for (k, d) in damp.iter().enumerate() {
+                    if let ArmatureSlot::Dof { multibody, dof } = self.armature[i + k]
+                        && let Some((mb, _)) = self.multibody_joints.get_mut(multibody)
+                    {
+                        mb.damping_mut()[dof] = *d as f32;
+                    }
+                }
+            }
             // Armature of the knee follows the ratio.
             if let ArmatureSlot::Dof { multibody, dof } = self.armature[i + 2]
                 && let Some((mb, _)) = self.multibody_joints.get_mut(multibody)

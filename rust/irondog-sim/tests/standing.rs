@@ -3,6 +3,7 @@
 mod common;
 
 use irondog_core::RobotModel;
+use irondog_sim::world::ServoIntegration;
 use irondog_sim::{Result, RobotWorld, WorldParams};
 
 #[test]
@@ -32,6 +33,24 @@ fn stands_five_seconds() -> Result<()> {
         "feet slip {:.3} mm",
         s.max_foot_slip * 1e3
     );
+    Ok(())
+}
+
+/// The same bar at a 6.7 ms physics step (3 per control step), where the explicit servo damping
+/// is unstable, with the damping integrated implicitly.
+#[test]
+fn stands_five_seconds_at_6_7_ms_with_implicit_damping() -> Result<()> {
+    let model = RobotModel::default();
+    let mut p = WorldParams::new(&model);
+    p.dt = p.control_dt / 3.0;
+    p.servo_integration = ServoIntegration::ImplicitDamping;
+    let s = common::stand(&model, p, 0.5, 5.0)?;
+    println!("standing at 6.7 ms, implicit damping: {s:?}");
+    assert!(s.max_penetration < 2e-3, "{s:?}");
+    assert!(s.max_height_change < 5e-3, "{s:?}");
+    assert!(s.max_drift < 2e-3, "{s:?}");
+    assert!(s.max_foot_slip < 2e-3, "{s:?}");
+    assert!(s.max_torque <= model.config.servo.stall_torque, "{s:?}");
     Ok(())
 }
 

@@ -5,6 +5,7 @@
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics::leg_ik_unlimited;
 use irondog_core::{Leg, RobotModel};
+use irondog_sim::world::ServoIntegration;
 use irondog_sim::{Formulation, Result, RobotWorld, WorldParams};
 
 /// What a trot replay measured.
@@ -93,6 +94,37 @@ fn trot_ladder() {
                     Err(e) => println!("| {f:?} | {} | {pgs} | error: {e} | | | | |", dt * 1e3),
                 }
             }
+        }
+    }
+}
+
+#[test]
+#[ignore = "a measurement, run in --release"]
+fn trot_ladder_implicit_damping() {
+    let model = RobotModel::default();
+    println!(
+        "| integration | dt (ms) | PGS | falls | distance (m) | max roll (°) | max pitch (°) | min height (m) |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (dt, pgs) in [(0.02 / 3.0, 4), (0.02 / 3.0, 8), (0.01, 4), (0.01, 8)] {
+        let mut p = WorldParams::new(&model);
+        p.dt = dt;
+        p.pgs_iterations = pgs;
+        p.servo_integration = ServoIntegration::ImplicitDamping;
+        match trot(&model, p, 5.0) {
+            Ok(t) => println!(
+                "| ImplicitDamping | {:.2} | {pgs} | {} | {:.3} | {:.1} | {:.1} | {:.3} |",
+                dt * 1e3,
+                if t.fell { "yes" } else { "no" },
+                t.distance,
+                t.max_roll_deg,
+                t.max_pitch_deg,
+                t.min_height
+            ),
+            Err(e) => println!(
+                "| ImplicitDamping | {:.2} | {pgs} | error: {e} | | | | |",
+                dt * 1e3
+            ),
         }
     }
 }

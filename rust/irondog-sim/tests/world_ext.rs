@@ -186,16 +186,41 @@ fn slope_ground_height_matches_slope_height() -> Result<()> {
     let cfg = m.config.task.terrain.clone();
     let mut p = WorldParams::new(&m);
     p.ground = Ground::Slope(cfg.clone());
-    let w = RobotWorld::new(&m, p)?;
+    let mut w = RobotWorld::new(&m, p)?;
     for (x, y) in [(0.0, 0.0), (0.5, 0.2), (-1.0, -0.4), (2.0, 1.0)] {
         let cast = w.cast_ground_height(x, y).expect("the ray hits");
         assert!((cast - slope_height(&cfg, x)).abs() < 1e-4, "{x}: {cast}");
         assert!((w.ground_height(x, y) - slope_height(&cfg, x)).abs() < 1e-12);
     }
-    // The robot starts with no foot below the incline.
+    // The robot starts aligned with the incline: pitched nose-up by the slope angle, every
+    // foot sphere just touching the plane (its centre one radius above it along the normal).
+    let (sn, cs) = cfg.slope_angle.sin_cos();
+    let r = m.config.legs.foot_radius;
     for f in w.foot_positions() {
-        assert!(f[2] - m.config.legs.foot_radius >= slope_height(&cfg, f[0]) - 1e-4);
+        let d = -sn * f[0] + cs * f[2];
+        assert!((d - r).abs() < 1e-5, "foot centre {d} m from the slope");
     }
+    let [qw, qx, qy, qz] = w.trunk_quaternion();
+    let pitch = (2.0 * (qw * qy - qz * qx)).asin();
+    assert!((pitch + cfg.slope_angle).abs() < 1e-6, "pitch {pitch}");
+    // It then stands on it: after the landing (0.5 s), all four feet in contact and the trunk
+    // still within 5 mm over the next second.
+    let hold = w.servo_angles();
+    let run = |w: &mut RobotWorld, steps: usize| -> Result<()> {
+        for _ in 0..steps {
+            w.command_servos(&hold)?;
+            w.step_control()?;
+        }
+        Ok(())
+    };
+    run(&mut w, 25)?;
+    assert_eq!(w.foot_contacts(), [true; 4]);
+    let p0 = w.trunk_position();
+    run(&mut w, 50)?;
+    assert_eq!(w.foot_contacts(), [true; 4]);
+    let p1 = w.trunk_position();
+    let moved = (0..3).map(|k| (p1[k] - p0[k]).powi(2)).sum::<f64>().sqrt();
+    assert!(moved < 5e-3, "moved {moved} m, from {p0:?} to {p1:?}");
     Ok(())
 }
 
