@@ -1,0 +1,584 @@
+"""Evaluate Iron Dog Mini policies on seeded episodes: the open-loop trot baseline (``trot``) or a
+trained run folder of train/train.py, alone or two side by side (``--compare``).
+
+The default scenario is the ``env_kwargs`` of train/hyperparams/ppo.yml, the one train.py trains
+on. Episode k uses seed ``seed + k``; all episodes of a policy run together in one native batch.
+Metrics per policy: forward speed, distance, falls per episode, velocity-tracking RMS errors,
+roll/pitch ranges, energy, cost of transport and return. ``--plots DIR`` draws roll and pitch vs
+time against the paper's real-robot range (Fig. 22), a foot's trajectory against the Bezier
+reference and, for a run, the learning curve.
+
+Hooks: :func:`rollout` takes ``observers`` (see :class:`StepObserver`) that see every control
+step of the batch, for recorders such as a video or a servo-log exporter.
+"""
+
+from __future__ import annotations
+
+import math
+import pickle
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Annotated, Any, Protocol
+
+import numpy as np
+import numpy.typing as npt
+import tyro
+from common import (
+    DEFAULT_ENV_ID,
+    DEFAULT_HYPERPARAMS,
+    load_hyperparams,
+    parse_overrides,
+    read_yaml,
+    scenario_kwargs,
+    write_json,
+)
+
+import irondog
+from irondog import _native
+from irondog.kinematics import leg_fk
+from irondog.robot import Robot
+
+GRAVITY = 9.81
+"""Standard gravity (m/s²), for the cost of transport."""
+
+PAPER_ROLL_DEG = (-5.0, 16.0)
+"""The real robot's roll range while trotting on flat ground (deg), the paper's Fig. 22."""
+
+PAPER_PITCH_DEG = (-11.0, 9.0)
+"""The real robot's pitch range while trotting on flat ground (deg), the paper's Fig. 22."""
+
+TRACE_LEG = "FR"
+"""The leg whose foot trajectory is plotted."""
+
+METRIC_KEYS = (
+    "episodes",
+    "mean_forward_speed",
+    "mean_distance",
+    "mean_heading_change_deg",
+    "falls_per_episode",
+    "unstable_per_episode",
+    "mean_episode_length",
+    "vx_tracking_rms",
+    "yaw_tracking_rms",
+    "roll_min_deg",
+    "roll_max_deg",
+    "pitch_min_deg",
+    "pitch_max_deg",
+    "mean_energy",
+    "cost_of_transport",
+    "mean_return",
+)
+"""The metrics of :func:`summarize`, in table order."""
+
+METRIC_DOCS = {
+    "episodes": "seeded episodes",
+    "mean_forward_speed": "mean trunk velocity along its heading over the steps alive (m/s)",
+    "mean_distance": "trunk displacement along the start heading (world x) at the end (m)",
+    "mean_heading_change_deg": "mean |yaw at the end − yaw at the start| (deg)",
+    "falls_per_episode": "episodes ended by a fall (terminated, not by time or instability)",
+    "unstable_per_episode": "episodes ended by an unstable simulation",
+    "mean_episode_length": "control steps per episode",
+    "vx_tracking_rms": "RMS of commanded vx − trunk velocity along its heading (m/s)",
+    "yaw_tracking_rms": "RMS of commanded yaw rate − trunk yaw rate (rad/s)",
+    "roll_min_deg": "mean over episodes of the episode's lowest roll (deg)",
+    "roll_max_deg": "mean over episodes of the episode's highest roll (deg)",
+    "pitch_min_deg": "mean over episodes of the episode's lowest pitch (deg)",
+    "pitch_max_deg": "mean over episodes of the episode's highest pitch (deg)",
+    "mean_energy": "Σ|τ·ω|·dt over the 12 servos per episode, sampled at 50 Hz (J)",
+    "cost_of_transport": "mean energy / (m g mean distance), m the nominal mass",
+    "mean_return": "undiscounted reward sum per episode (the scenario's reward scales)",
+}
+
+
+class Policy(Protocol):
+    """Maps the batch's raw (N, 55) observations to (N, 12) actions."""
+
+    name: str
+    action_mode: str
+
+    def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
+        """The actions for the next step."""
+        ...
+
+
+class StepObserver(Protocol):
+    """Sees a rollout: ``on_reset`` after the reset, ``on_step`` after each control step with the
+    mask of envs still in their episode before that step, ``on_end`` once all are done."""
+
+    def on_reset(self, sim: _native.BatchSim) -> None:
+        """Called once after the batch is reset."""
+        ...
+
+    def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
+        """Called after control step ``step`` (0 first)."""
+        ...
+
+    def on_end(self, sim: _native.BatchSim) -> None:
+        """Called once after the last step."""
+        ...
+
+
+@dataclass
+class TrotPolicy:
+    """The open-loop Bezier trot: ``BatchSim.baseline_actions()`` (zero in residual modes)."""
+
+    action_mode: str = "residual_foot"
+    name: str = "trot"
+
+    def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
+        """The baseline actions."""
+        return sim.baseline_actions()
+
+
+@dataclass
+class RunPolicy:
+    """A train/train.py run folder (its model.zip and vecnormalize.pkl) or one of its checkpoints
+    (``RUN/checkpoints/model_<k>_steps.zip`` with ``model_vecnormalize_<k>_steps.pkl``); the
+    normalization is frozen."""
+
+    path: Path
+    deterministic: bool = True
+    name: str = ""
+    action_mode: str = ""
+    model: Any = field(default=None, repr=False)
+    vecnorm: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        model_path, norm_path, run = _run_files(self.path)
+        from stable_baselines3 import PPO
+
+        saved = read_yaml(run / "config.yml")
+        self.action_mode = str(saved["env_kwargs"].get("action_mode", "residual_foot"))
+        self.name = self.name or (run.name if model_path.parent == run else model_path.stem)
+        self.model = PPO.load(str(model_path), device="cpu")
+        with norm_path.open("rb") as f:
+            self.vecnorm = pickle.load(f)
+        self.vecnorm.training = False
+        self.vecnorm.norm_reward = False
+
+    def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
+        """The model's actions on the normalized observations, clipped to [-1, 1]."""
+        x = self.vecnorm.normalize_obs(obs) if self.vecnorm is not None else obs
+        action, _ = self.model.predict(x, deterministic=self.deterministic)
+        return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
+
+
+def _run_files(path: Path) -> tuple[Path, Path, Path]:
+    """The model, the VecNormalize pickle and the run folder of a run folder or checkpoint."""
+    if path.is_dir():
+        model, norm, run = path / "model.zip", path / "vecnormalize.pkl", path
+    else:
+        model = path
+        norm = path.with_name(path.name.replace("model_", "model_vecnormalize_", 1)).with_suffix(
+            ".pkl"
+        )
+        run = path.parent.parent
+    for p in (model, norm, run / "config.yml"):
+        if not p.is_file():
+            raise ValueError(
+                f"policy: expected 'trot', a run folder or a checkpoint zip, got {path} ({p} "
+                "is missing)"
+            )
+    return model, norm, run
+
+
+def make_policy(spec: str, action_mode: str, deterministic: bool = True) -> Policy:
+    """``"trot"`` (the baseline in ``action_mode``) or a run folder."""
+    if spec == "trot":
+        return TrotPolicy(action_mode=action_mode)
+    return RunPolicy(Path(spec), deterministic=deterministic)
+
+
+def _yaw(poses: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
+    w, x, y, z = (poses[:, k].astype(np.float64) for k in (3, 4, 5, 6))
+    return np.arctan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+@dataclass
+class Recorder:
+    """The per-step series of a rollout needed by :func:`summarize` and the plots."""
+
+    dt: float
+    x_velocity: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    yaw: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    yaw_rate: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    commands: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    roll: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    pitch: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    power: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    reward: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    active: list[npt.NDArray[np.bool_]] = field(default_factory=list)
+    trace_q: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    trace_t: list[float] = field(default_factory=list)
+    _prev_yaw: npt.NDArray[np.float64] | None = None
+    _prev_xy: npt.NDArray[np.float64] | None = None
+    start_yaw: npt.NDArray[np.float64] | None = None
+
+    def on_reset(self, sim: _native.BatchSim) -> None:
+        """Remember the starting pose."""
+        poses = sim.trunk_poses()
+        self._prev_yaw = _yaw(poses)
+        self.start_yaw = self._prev_yaw.copy()
+        self._prev_xy = poses[:, :2].astype(np.float64)
+
+    def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
+        """Record this step of every env (the mask says which were still in their episode)."""
+        poses = sim.trunk_poses()
+        yaw = _yaw(poses)
+        xy = poses[:, :2].astype(np.float64)
+        assert self._prev_yaw is not None and self._prev_xy is not None
+        dyaw = (yaw - self._prev_yaw + np.pi) % (2.0 * np.pi) - np.pi
+        mid = self._prev_yaw + 0.5 * dyaw
+        vel = (xy - self._prev_xy) / self.dt
+        self._prev_yaw, self._prev_xy = yaw, xy
+        self.yaw_rate.append(dyaw / self.dt)
+        self.yaw.append(yaw)
+        self.x_velocity.append(np.cos(mid) * vel[:, 0] + np.sin(mid) * vel[:, 1])
+        self.commands.append(sim.commands().astype(np.float64))
+        self.roll.append(sim.roll.astype(np.float64))
+        self.pitch.append(sim.pitch.astype(np.float64))
+        tau = sim.servo_torques().astype(np.float64)
+        omega = sim.servo_velocities().astype(np.float64)
+        self.power.append(np.abs(tau * omega).sum(axis=1))
+        self.reward.append(sim.rewards.astype(np.float64))
+        self.active.append(active.copy())
+        self.trace_q.append(sim.joint_positions()[0].astype(np.float64))
+        self.trace_t.append((step + 1) * self.dt)
+
+    def on_end(self, sim: _native.BatchSim) -> None:
+        """Nothing to finish."""
+
+
+@dataclass
+class Rollout:
+    """The outcome of :func:`rollout`: per-episode ends plus the recorded series."""
+
+    policy: str
+    lengths: npt.NDArray[np.int64]
+    fell: npt.NDArray[np.bool_]
+    unstable: npt.NDArray[np.bool_]
+    distance: npt.NDArray[np.float64]
+    record: Recorder
+    total_mass: float
+    wall_time_s: float
+
+
+def rollout(
+    policy: Policy,
+    robot: Robot,
+    *,
+    episodes: int,
+    seed: int,
+    terrain: str,
+    gait: str = "trot",
+    num_threads: int = 1,
+    observers: Sequence[StepObserver] = (),
+) -> Rollout:
+    """Run ``episodes`` seeded episodes (seed + k) of ``policy`` to their ends in one batch."""
+    sim = _native.BatchSim(
+        robot,
+        episodes,
+        action_mode=policy.action_mode,
+        terrain=terrain,
+        num_threads=num_threads,
+        gait=gait,
+    )
+    rec = Recorder(dt=sim.control_dt)
+    watchers: list[StepObserver] = [rec, *observers]
+    obs = sim.reset(seed).copy()
+    for w in watchers:
+        w.on_reset(sim)
+    active = np.ones(episodes, dtype=bool)
+    lengths = np.zeros(episodes, dtype=np.int64)
+    fell = np.zeros(episodes, dtype=bool)
+    unstable = np.zeros(episodes, dtype=bool)
+    distance = np.zeros(episodes, dtype=np.float64)
+    start = time.time()
+    step = 0
+    while active.any():
+        actions = policy.act(obs, sim)
+        out_obs, _, term, trunc, bad = sim.step(actions)
+        obs = out_obs.copy()
+        for w in watchers:
+            w.on_step(sim, step, active)
+        lengths[active] += 1
+        distance[active] = sim.distance[active]
+        ended = active & (term | trunc)
+        fell |= ended & term & ~bad
+        unstable |= ended & bad
+        active &= ~ended
+        step += 1
+    for w in watchers:
+        w.on_end(sim)
+    return Rollout(
+        policy=policy.name,
+        lengths=lengths,
+        fell=fell,
+        unstable=unstable,
+        distance=distance,
+        record=rec,
+        total_mass=float(robot.total_mass()),
+        wall_time_s=time.time() - start,
+    )
+
+
+def summarize(r: Rollout) -> dict[str, float]:
+    """The metrics of :data:`METRIC_KEYS` for one rollout."""
+    rec = r.record
+    act = np.array(rec.active)
+    dt = rec.dt
+    vx = np.array(rec.x_velocity)
+    cmd = np.array(rec.commands)
+    yaw_rate = np.array(rec.yaw_rate)
+    n_alive = act.sum(axis=0)
+    roll = np.degrees(np.array(rec.roll))
+    pitch = np.degrees(np.array(rec.pitch))
+    energy = (np.array(rec.power) * act).sum(axis=0) * dt
+    ret = (np.array(rec.reward) * act).sum(axis=0)
+    vx_err = (cmd[:, :, 0] - vx)[act]
+    yaw = np.array(rec.yaw)
+    last = np.maximum(r.lengths - 1, 0)
+    assert rec.start_yaw is not None
+    turn = yaw[last, np.arange(len(last))] - rec.start_yaw
+    turn = np.degrees(np.abs((turn + np.pi) % (2.0 * np.pi) - np.pi))
+    yaw_err = (cmd[:, :, 2] - yaw_rate)[act]
+    big = np.where(act, 0.0, np.inf)
+    mean_dist = float(r.distance.mean())
+    mean_energy = float(energy.mean())
+    cot = mean_energy / (r.total_mass * GRAVITY * mean_dist) if mean_dist > 1e-3 else math.nan
+    return {
+        "episodes": float(len(r.lengths)),
+        "mean_forward_speed": float((vx * act).sum() / n_alive.sum()),
+        "mean_distance": mean_dist,
+        "mean_heading_change_deg": float(turn.mean()),
+        "falls_per_episode": float(r.fell.mean()),
+        "unstable_per_episode": float(r.unstable.mean()),
+        "mean_episode_length": float(r.lengths.mean()),
+        "vx_tracking_rms": float(np.sqrt(np.mean(vx_err**2))),
+        "yaw_tracking_rms": float(np.sqrt(np.mean(yaw_err**2))),
+        "roll_min_deg": float(np.mean((roll + big).min(axis=0))),
+        "roll_max_deg": float(np.mean((roll - big).max(axis=0))),
+        "pitch_min_deg": float(np.mean((pitch + big).min(axis=0))),
+        "pitch_max_deg": float(np.mean((pitch - big).max(axis=0))),
+        "mean_energy": mean_energy,
+        "cost_of_transport": cot,
+        "mean_return": float(ret.mean()),
+    }
+
+
+def print_table(results: dict[str, dict[str, float]]) -> None:
+    """Print the metrics of each policy side by side (rich if it is installed)."""
+    names = list(results)
+    try:
+        from rich.console import Console
+        from rich.table import Table
+    except ImportError:
+        print("metric".ljust(24) + "".join(n.rjust(16) for n in names))
+        for key in METRIC_KEYS:
+            print(key.ljust(24) + "".join(f"{results[n][key]:16.4g}" for n in names))
+        return
+    table = Table(title="irondog evaluation")
+    table.add_column("metric")
+    for n in names:
+        table.add_column(n, justify="right")
+    for key in METRIC_KEYS:
+        table.add_row(key, *(f"{results[n][key]:.4g}" for n in names))
+    Console(width=40 + 18 * len(names)).print(table)
+
+
+def plot_roll_pitch(rollouts: Sequence[Rollout], path: Path) -> None:
+    """Roll and pitch (deg) vs time of each policy's first episode, with the paper's Fig. 22
+    real-robot range (flat-ground trot) shaded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+    for ax, key, band, label in (
+        (axes[0], "roll", PAPER_ROLL_DEG, "roll (deg)"),
+        (axes[1], "pitch", PAPER_PITCH_DEG, "pitch (deg)"),
+    ):
+        ax.axhspan(
+            *band, color="0.85", label=f"real robot, paper Fig. 22 ({band[0]:g}…{band[1]:g}°)"
+        )
+        for r in rollouts:
+            rec = r.record
+            n = int(r.lengths[0])
+            series = np.degrees(np.array(getattr(rec, key))[:n, 0])
+            ax.plot(np.arange(1, n + 1) * rec.dt, series, lw=0.8, label=r.policy)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    axes[1].set_xlabel("time (s)")
+    fig.suptitle("Trunk roll and pitch, episode 0")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_foot(rollouts: Sequence[Rollout], path: Path, robot: Robot) -> None:
+    """Episode 0's foot trajectory of :data:`TRACE_LEG` in the trunk frame (x vs z, from
+    ``leg_fk`` on the measured joints, the last 2 s alive) against the Bezier reference."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from irondog.gait import foot_targets, pattern_info
+
+    leg = irondog.LEG_NAMES.index(TRACE_LEG)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    first = rollouts[0]
+    cmd = first.record.commands[0][0]
+    period = float(pattern_info("trot", robot)["period"])
+    t = np.linspace(0.0, period, 200)
+    ref = foot_targets(t, "trot", vx=float(cmd[0]), vy=float(cmd[1]), yaw_rate=float(cmd[2]))
+    ax.plot(ref[:, leg, 0], ref[:, leg, 2], "k--", lw=1.5, label="Bezier reference")
+    for r in rollouts:
+        rec = r.record
+        n = int(r.lengths[0])
+        keep = max(n - round(2.0 / rec.dt), 0)
+        q = np.array(rec.trace_q)[keep:n, 3 * leg : 3 * leg + 3]
+        xyz = leg_fk(TRACE_LEG, q, robot)
+        ax.plot(xyz[:, 0], xyz[:, 2], lw=0.8, label=f"{r.policy} (measured)")
+    ax.set_xlabel("x, trunk frame (m)")
+    ax.set_ylabel("z, trunk frame (m)")
+    ax.set_title(f"{TRACE_LEG} foot, episode 0")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_learning_curve(run_dir: Path, path: Path) -> None:
+    """ep_rew_mean and the fall fraction vs timesteps from a run's learning_curve.csv."""
+    import csv
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with (run_dir / "learning_curve.csv").open(newline="", encoding="utf-8") as f:
+        rows = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+    steps = np.array([r["timesteps"] for r in rows])
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(steps, [r["ep_rew_mean"] for r in rows], label="ep_rew_mean")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("episode return (mean of last 100)")
+    ax2 = ax.twinx()
+    falls = np.array([r["fall_fraction"] for r in rows])
+    window = min(10, len(falls))
+    ok = np.isfinite(falls)
+    smooth = np.convolve(np.where(ok, falls, 0.0), np.ones(window), "same") / np.maximum(
+        np.convolve(ok.astype(float), np.ones(window), "same"), 1.0
+    )
+    ax2.plot(steps, smooth, color="C3", lw=0.8)
+    ax2.set_ylabel(f"ended episodes that fell ({window}-rollout mean)", color="C3")
+    ax2.set_ylim(0, 1.05)
+    wall = rows[-1]["wall_time_s"] if rows else 0.0
+    ax.set_title(f"{run_dir.name}: learning curve ({wall / 60:.1f} min wall)")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+@dataclass
+class Args:
+    """Evaluate the trot baseline or a trained run on seeded episodes."""
+
+    policy: str = "trot"
+    """``trot`` (the open-loop baseline), a train/train.py run folder or one of its checkpoint
+    zips (RUN/checkpoints/model_<k>_steps.zip)."""
+    compare: str | None = None
+    """A second policy (as ``--policy``) evaluated on the same episodes."""
+    episodes: int = 32
+    """Seeded episodes per policy (seeds seed, seed + 1, …)."""
+    seed: int = 1_000_000
+    """Seed of the first episode (kept away from the training seeds)."""
+    terrain: str | None = None
+    """Terrain: flat, rough, slope or tilt (default: ppo.yml's scenario)."""
+    action_mode: str | None = None
+    """Action mode of the ``trot`` baseline (default: ppo.yml's); a run uses its own."""
+    max_episode_steps: int | None = None
+    """Episode time limit in 20 ms steps (default: ppo.yml's)."""
+    config_override: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
+    """A config override KEY=VALUE (repeatable), merged over the scenario, e.g.
+    ``task.randomization.push_rate=0.5``."""
+    env_id: str = DEFAULT_ENV_ID
+    """The hyperparameter block whose env_kwargs is the scenario."""
+    hyperparams: Path = DEFAULT_HYPERPARAMS
+    """The hyperparameter YAML file."""
+    stochastic: bool = False
+    """Sample a trained policy's actions instead of taking the mean."""
+    num_threads: int = 1
+    """Native batch threads; 0 means all cores."""
+    json: Path | None = None
+    """Write the metrics (and the scenario) as JSON to this path."""
+    plots: Path | None = None
+    """Write PNG plots to this folder."""
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Evaluate ``args.policy`` (and ``args.compare``); returns what ``--json`` writes."""
+    if args.episodes < 1:
+        raise ValueError(f"episodes: expected ≥ 1, got {args.episodes}")
+    hp = load_hyperparams(args.hyperparams, args.env_id)
+    kw = scenario_kwargs(
+        hp.get("env_kwargs", {}),
+        terrain=args.terrain,
+        action_mode=args.action_mode,
+        max_episode_steps=args.max_episode_steps,
+        overrides=parse_overrides(args.config_override),
+    )
+    config = dict(kw["config"])
+    config["task.max_episode_steps"] = int(kw.get("max_episode_steps", 1000))
+    robot = irondog.make_robot(config)
+    specs = [args.policy] if args.compare is None else [args.policy, args.compare]
+    base_mode = str(kw.get("action_mode", "residual_foot"))
+    policies = [make_policy(s, base_mode, deterministic=not args.stochastic) for s in specs]
+    if len(policies) == 2 and policies[0].name == policies[1].name:
+        policies[1].name = f"{policies[1].name} (2)"
+    rollouts = [
+        rollout(
+            p,
+            robot,
+            episodes=args.episodes,
+            seed=args.seed,
+            terrain=str(kw.get("terrain", "flat")),
+            gait=str(kw.get("gait", "trot")),
+            num_threads=args.num_threads,
+        )
+        for p in policies
+    ]
+    results = {r.policy: summarize(r) for r in rollouts}
+    print_table(results)
+    out: dict[str, Any] = {
+        "scenario": {**kw, "config": config},
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "policies": {
+            r.policy: {"spec": s, **results[r.policy]} for r, s in zip(rollouts, specs, strict=True)
+        },
+        "metric_docs": METRIC_DOCS,
+    }
+    if args.plots is not None:
+        args.plots.mkdir(parents=True, exist_ok=True)
+        plot_roll_pitch(rollouts, args.plots / "roll_pitch.png")
+        plot_foot(rollouts, args.plots / "foot_trajectory.png", robot)
+        for s in specs:
+            if s != "trot":
+                plot_learning_curve(Path(s), args.plots / f"learning_curve_{Path(s).name}.png")
+    if args.json is not None:
+        write_json(args.json, out)
+    return out
+
+
+if __name__ == "__main__":
+    main(tyro.cli(Args))
