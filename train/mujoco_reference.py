@@ -36,7 +36,10 @@ while the compliant legs settle: the robot rocks back, the lightly loaded front 
 converges to ≈ 2.5 mm as dt → 0, so it is physics, not integration error), so no dt passes the
 2 mm criterion; at kp = 100 (irondog's servo gain, the default here) dt = 2 and 4 ms pass. The
 stand is measured from the spawn; irondog's own standing test starts after a 0.5 s landing, so
-the two are not yet the same test. Run ``python train/mujoco_reference.py --help``.
+the two are not yet the same test. :func:`validate_control_rate` is the variant that
+``train/benchmark.py`` runs in both engines: checks after every control step (what irondog's
+batch can observe) and an optional landing before the stand. Run
+``python train/mujoco_reference.py --help``.
 """
 
 from __future__ import annotations
@@ -302,6 +305,73 @@ def largest_validated_dt(
     results = [validate(dt, **model_kw) for dt in ladder]
     passed = [r["dt"] for r in results if r["ok"]]
     return (max(passed) if passed else None), results
+
+
+def validate_control_rate(
+    dt: float,
+    settle: float = 0.0,
+    stand_seconds: float = STAND_SECONDS,
+    trot_seconds: float = TROT_SECONDS,
+    vx: float = TROT_VX,
+    **model_kw: float,
+) -> dict[str, Any]:
+    """The validation test as irondog's batch can observe it: every check after each control
+    step (every ``CONTROL_DT``), not after each physics step.
+
+    Stand: from :func:`initial_state`, hold the standing pose for ``settle`` s (a landing; 0 is
+    :func:`stand_test`'s start at the spawn), then for ``stand_seconds`` s; the height change and
+    the foot slip are measured from the end of the settle. Trot: from the spawn, replay
+    ``trot_seconds`` s of :func:`trot_targets` (sample-and-hold); a fall is checked after each
+    control step. Returns the keys of :func:`validate` plus ``settle_s``."""
+    if not (math.isfinite(settle) and settle >= 0.0):
+        raise ValueError(f"settle: expected a finite number >= 0 (s), got {settle}")
+    model = build_model(dt, **model_kw)
+    data = mujoco.MjData(model)
+    feet = _foot_body_ids(model)
+
+    initial_state(model, data)
+    n_settle = round(settle / CONTROL_DT)
+    n_stand = round(stand_seconds / CONTROL_DT)
+    counts = _hold_counts(n_settle + n_stand, dt, CONTROL_DT)
+    for n in counts[:n_settle]:
+        mujoco.mj_step(model, data, nstep=int(n))
+    z0 = float(data.qpos[2])
+    f0 = data.xpos[feet, :2].copy()
+    dz = slip = 0.0
+    for n in counts[n_settle:]:
+        mujoco.mj_step(model, data, nstep=int(n))
+        dz = max(dz, abs(float(data.qpos[2]) - z0))
+        slip = max(slip, float(np.max(np.hypot(*(data.xpos[feet, :2] - f0).T))))
+    stand_ok = bool(
+        dz < STAND_HEIGHT_TOL and slip < STAND_SLIP_TOL and np.all(np.isfinite(data.qpos))
+    )
+
+    initial_state(model, data)
+    targets = trot_targets(trot_seconds, CONTROL_DT, vx)
+    ids = [int(model.actuator(n).id) for n in irondog.JOINT_NAMES]
+    x0 = float(data.qpos[0])
+    fell_at: float | None = None
+    for k, (row, n) in enumerate(
+        zip(targets, _hold_counts(len(targets), dt, CONTROL_DT), strict=True)
+    ):
+        data.ctrl[ids] = row
+        mujoco.mj_step(model, data, nstep=int(n))
+        roll, pitch = _roll_pitch(data.qpos[3:7])
+        z = float(data.qpos[2])
+        if not (z >= FALL_HEIGHT and abs(roll) <= FALL_TILT and abs(pitch) <= FALL_TILT):
+            fell_at = (k + 1) * CONTROL_DT
+            break
+    return {
+        "dt": dt,
+        "settle_s": settle,
+        "stand_height_change_m": dz,
+        "stand_max_foot_slip_m": slip,
+        "stand_ok": stand_ok,
+        "trot_fell": fell_at is not None,
+        "trot_fall_time_s": fell_at,
+        "trot_distance_m": float(data.qpos[0]) - x0,
+        "ok": bool(stand_ok and fell_at is None),
+    }
 
 
 def step_timing(
