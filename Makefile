@@ -1,11 +1,11 @@
-# irondog: the two entry points are `make demo` (the main job) and `make test`.
+# irondog: the two entry points are `make main` (the main job) and `make test`.
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: all venv build demo test lint rust-test py-test plots clean
+.PHONY: all venv build main demo test lint rust-test py-test plots clean
 
 all: test
 
@@ -22,7 +22,19 @@ venv: $(VENV)/.installed
 build: venv
 	maturin develop --release -q
 
-# The main job (until training lands): the mass table, the six-bar diagram and the gait plots.
+# The main job: evaluate the baseline trot, train a residual policy with the default budget of
+# train/hyperparams/ppo.yml (about 25 min here), evaluate it on the same seeded episodes and print
+# both side by side. Results go to $(RUN) (the run) and $(OUT) (JSON and plots).
+RUN_STAMP := $(shell date +%Y%m%d-%H%M%S)
+RUN ?= runs/main-$(RUN_STAMP)
+OUT ?= out/main
+main: build
+	mkdir -p $(OUT)
+	$(PY) train/evaluate.py --policy trot --json $(OUT)/eval_trot.json --plots $(OUT)/trot
+	$(PY) train/train.py --run-dir $(RUN) --json $(OUT)/train.json
+	$(PY) train/evaluate.py --policy $(RUN) --compare trot --json $(OUT)/compare.json --plots $(OUT)/compare
+
+# The robot's maths: the mass table, the six-bar diagram and the gait plots.
 demo: build
 	$(PY) scripts/demo.py --out out
 
