@@ -1,0 +1,43 @@
+hyperparams:
+  n_envs: 16
+  n_timesteps: 1300000
+  policy: MlpPolicy
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: 0.05
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 128
+      - 128
+      vf:
+      - 128
+      - 128
+    activation_fn: elu
+    log_std_init: -1.5
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+env_kwargs:
+  action_mode: residual_foot
+  terrain: rough
+  max_episode_steps: 1000
+  gait: trot
+  config:
+    task.terrain.rough_amplitude: 0.04
+    task.randomization.push_rate: 1.0
+    task.randomization.push_velocity: 0.6
+    task.randomization.link_mass: 0.2
+    task.randomization.servo_strength: 0.2
+    task.reward.scales.alive: 1.0
+    task.reward.scales.tracking_lin_vel: 2.0
+    task.reward.tracking_sigma: 0.15
