@@ -23,16 +23,16 @@ build: venv
 	maturin develop --release -q
 
 # The main job: evaluate the baseline trot, train a residual policy with the default budget of
-# train/hyperparams/ppo.yml (about 25 min here), evaluate it on the same seeded episodes and print
+# train/hyperparams/ppo.yml (1.3 M steps, 12-15 min here), evaluate it on the same seeded episodes and print
 # both side by side. Results go to $(RUN) (the run) and $(OUT) (JSON and plots).
 RUN_STAMP := $(shell date +%Y%m%d-%H%M%S)
 RUN ?= runs/main-$(RUN_STAMP)
 OUT ?= out/main
 main: build
 	mkdir -p $(OUT)
-	$(PY) train/evaluate.py --policy trot --json $(OUT)/eval_trot.json --plots $(OUT)/trot
+	$(PY) train/evaluate.py --policy trot --episodes 128 --json $(OUT)/eval_trot.json --plots $(OUT)/trot
 	$(PY) train/train.py --run-dir $(RUN) --json $(OUT)/train.json
-	$(PY) train/evaluate.py --policy $(RUN) --compare trot --json $(OUT)/compare.json --plots $(OUT)/compare
+	$(PY) train/evaluate.py --policy $(RUN) --compare trot --episodes 128 --json $(OUT)/compare.json --plots $(OUT)/compare
 
 # The robot's maths: the mass table, the six-bar diagram and the gait plots.
 demo: build
