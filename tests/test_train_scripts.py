@@ -7,12 +7,18 @@ import json
 import math
 import subprocess
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
 import pytest
 
 TRAIN = Path(__file__).resolve().parent.parent / "train"
+sys.path.insert(0, str(TRAIN))
+import evaluate  # noqa: E402
+
 SHORT = ["--config-override", "task.terrain.rough_amplitude=0.01"]
 
 
@@ -149,3 +155,213 @@ def test_evaluate_rejects_bad_policy(tmp_path: Path) -> None:
     out = _run("evaluate.py", "--policy", str(tmp_path / "missing"), "--episodes", "1")
     assert out.returncode != 0
     assert "policy: expected 'trot', a run folder or a checkpoint zip" in out.stderr
+
+
+def _read_mp4(path: Path, width: int, height: int) -> npt.NDArray[np.uint8]:
+    """The RGB frames of an MP4, decoded by imageio's ffmpeg binary (imageio's own mp4 reader
+    leaves its pipes open, which strict pytest flags)."""
+    import imageio_ffmpeg  # type: ignore[import-untyped]
+
+    exe = imageio_ffmpeg.get_ffmpeg_exe()
+    cmd = [exe, "-v", "error", "-i", str(path), "-f", "rawvideo", "-pix_fmt", "rgb24", "-"]
+    raw = subprocess.run(cmd, capture_output=True, check=True, timeout=60).stdout
+    return np.frombuffer(raw, dtype=np.uint8).reshape(-1, height, width, 3)
+
+
+def test_evaluate_writes_video_and_servo_stream(tmp_path: Path) -> None:
+    from irondog.hardware import CSV_COLUMNS, read_servo_csv
+
+    video, servo, out_json = tmp_path / "ep.mp4", tmp_path / "servo.csv", tmp_path / "eval.json"
+    out = _run(
+        "evaluate.py",
+        "--episodes",
+        "2",
+        "--max-episode-steps",
+        "20",
+        "--video",
+        str(video),
+        "--video-size",
+        "160",
+        "120",
+        "--export-servo",
+        str(servo),
+        "--json",
+        str(out_json),
+        *SHORT,
+    )
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out_json.read_text())
+    frames = _read_mp4(video, 160, 120)
+    assert frames.shape == (21, 120, 160, 3)
+    assert data["video"]["frames"] == 21
+    assert data["video"]["fps"] == 50
+    assert data["video"]["episode_steps"] == 20
+    assert np.abs(frames[-1].astype(int) - frames[0].astype(int)).max() > 30
+    with servo.open(newline="", encoding="ascii") as f:
+        rows = list(csv.reader(f))
+    assert tuple(rows[0]) == CSV_COLUMNS
+    assert len(rows) == 21
+    t_ms, pulses, mask = read_servo_csv(servo)
+    assert t_ms.tolist() == list(range(0, 400, 20))
+    assert np.all((pulses >= 500) & (pulses <= 2500))
+    assert len(np.unique(pulses, axis=0)) > 5
+    export = data["servo_export"]
+    assert export["rows"] == 20
+    assert export["commands"] == 240
+    assert export["clamped"] == int((mask != 0).sum()) == 0
+    assert export["legs_from_measured"] == 0
+    assert export["mismatched_clamps"] == 0
+    assert set(export["servos"]) == {c[: -len("_us")] for c in CSV_COLUMNS[1:13]}
+    assert "clamped 0 of 240 servo commands" in out.stdout
+
+
+def test_evaluate_gif_keeps_every_kth_frame(tmp_path: Path) -> None:
+    import imageio.v3 as iio
+
+    video, out_json = tmp_path / "ep.gif", tmp_path / "eval.json"
+    out = _run(
+        "evaluate.py",
+        "--episodes",
+        "1",
+        "--max-episode-steps",
+        "20",
+        "--video",
+        str(video),
+        "--video-every",
+        "5",
+        "--video-size",
+        "96",
+        "64",
+        "--json",
+        str(out_json),
+        *SHORT,
+    )
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out_json.read_text())
+    assert data["video"]["frames"] == 5
+    assert data["video"]["fps"] == 10
+    assert iio.imread(video, index=None).shape[:3] == (5, 64, 96)
+    assert "servo_export" not in data
+
+
+def test_evaluate_rejects_bad_video_options(tmp_path: Path) -> None:
+    out = _run("evaluate.py", "--episodes", "1", "--video", str(tmp_path / "ep.avi"))
+    assert out.returncode != 0
+    assert "video: expected a .mp4 or .gif path, got" in out.stderr
+    out = _run(
+        "evaluate.py", "--episodes", "1", "--video", str(tmp_path / "a.gif"), "--video-every", "0"
+    )
+    assert out.returncode != 0
+    assert "video_every: expected ≥ 1, got 0" in out.stderr
+    assert not (tmp_path / "a.gif").exists()
+
+
+@dataclass
+class _ConstantPolicy:
+    action: npt.NDArray[np.float32]
+    action_mode: str
+    name: str = "constant"
+
+    def act(self, obs: npt.NDArray[np.float32], sim: Any) -> npt.NDArray[np.float32]:
+        return np.tile(self.action, (obs.shape[0], 1))
+
+
+def test_servo_log_recomputes_the_env_targets() -> None:
+    import irondog
+    from irondog import _native
+
+    robot = irondog.make_robot({"task.max_episode_steps": 30})
+    joint = _native.BatchSim(robot, 2, action_mode="joint", num_threads=1)
+    foot = _native.BatchSim(robot, 2, action_mode="residual_foot", num_threads=1)
+    joint.reset(11)
+    foot.reset(11)
+    logs = {m: evaluate.ServoLog(robot, m) for m in ("joint", "residual_foot", "residual_joint")}
+    zero = np.zeros((2, 12), dtype=np.float32)
+    for _ in range(30):
+        a = joint.baseline_actions()
+        t, cmd = float(foot.gait_times()[0]), foot.commands()[0]
+        q_joint, _, _ = logs["joint"].commanded(a[0], float(joint.gait_times()[0]), cmd)
+        q_foot, far, n_foot = logs["residual_foot"].commanded(zero[0], t, cmd)
+        q_res, _, n_res = logs["residual_joint"].commanded(zero[0], t, cmd)
+        assert far == [] and n_foot == n_res == 0
+        np.testing.assert_allclose(q_foot, q_joint, atol=1e-6)
+        np.testing.assert_allclose(q_res, q_joint, atol=1e-6)
+        joint.step(a)
+        foot.step(zero)
+    q_up, _, n_up = logs["residual_joint"].commanded(np.full(12, 2.0), t, cmd)
+    limits = np.array(robot.joint_limits())
+    np.testing.assert_allclose(q_up, np.minimum(q_res + 0.3, limits[:, 1]))
+    hit = (q_res + 0.3 > limits[:, 1]).reshape(4, 3).any(axis=1)
+    assert n_up == int(hit.sum())
+
+
+def test_servo_log_counts_out_of_reach_legs() -> None:
+    import irondog
+
+    robot = irondog.make_robot({"task.max_episode_steps": 10, "task.action.foot_scale": 0.2})
+    down = np.zeros(12, dtype=np.float32)
+    down[2::3] = -1.0
+    log = evaluate.ServoLog(robot, "residual_foot")
+    r = evaluate.rollout(
+        _ConstantPolicy(down, "residual_foot"),
+        robot,
+        episodes=2,
+        seed=3,
+        terrain="flat",
+        observers=[log],
+    )
+    assert int(r.lengths[0]) == len(log.targets) == 10
+    assert log.legs_from_measured == 40
+    assert log.mismatched_clamps == 0
+    assert np.all(np.isfinite(np.array(log.targets)))
+    log_ok = evaluate.ServoLog(robot, "residual_foot")
+    evaluate.rollout(
+        _ConstantPolicy(np.zeros(12, dtype=np.float32), "residual_foot"),
+        robot,
+        episodes=1,
+        seed=3,
+        terrain="flat",
+        observers=[log_ok],
+    )
+    assert log_ok.legs_from_measured == 0
+    assert log_ok.mismatched_clamps == 0
+
+
+class _ClampCounter:
+    """Sums env 0's ``clamped`` legs over its steps."""
+
+    def __init__(self) -> None:
+        self.total = 0
+
+    def on_reset(self, sim: Any) -> None:
+        pass
+
+    def on_action(self, sim: Any, step: int, actions: npt.NDArray[np.float32]) -> None:
+        pass
+
+    def on_step(self, sim: Any, step: int, active: npt.NDArray[np.bool_]) -> None:
+        self.total += int(sim.clamped[0]) if active[0] else 0
+
+    def on_end(self, sim: Any) -> None:
+        pass
+
+
+def test_servo_log_clamps_residual_joint_targets_like_the_env() -> None:
+    import irondog
+
+    robot = irondog.make_robot({"task.max_episode_steps": 10, "task.action.joint_scale": 1.5})
+    log = evaluate.ServoLog(robot, "residual_joint")
+    counter = _ClampCounter()
+    evaluate.rollout(
+        _ConstantPolicy(np.ones(12, dtype=np.float32), "residual_joint"),
+        robot,
+        episodes=1,
+        seed=3,
+        terrain="flat",
+        observers=[log, counter],
+    )
+    limits = np.array(robot.joint_limits())
+    targets = np.array(log.targets)
+    assert counter.total > 0
+    assert log.mismatched_clamps == 0
+    assert np.all(targets <= limits[:, 1]) and np.any(targets == limits[:, 1])

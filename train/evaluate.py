@@ -6,10 +6,12 @@ on. Episode k uses seed ``seed + k``; all episodes of a policy run together in o
 Metrics per policy: forward speed, distance, falls per episode, velocity-tracking RMS errors,
 roll/pitch ranges, energy, cost of transport and return. ``--plots DIR`` draws roll and pitch vs
 time against the paper's real-robot range (Fig. 22), a foot's trajectory against the Bezier
-reference and, for a run, the learning curve.
+reference and, for a run, the learning curve. ``--video PATH`` renders the first policy's first
+episode (:class:`VideoRecorder`, ``irondog.render``) and ``--export-servo CSV`` writes its 50 Hz
+servo command stream (:class:`ServoLog`, ``irondog.hardware``).
 
 Hooks: :func:`rollout` takes ``observers`` (see :class:`StepObserver`) that see every control
-step of the batch, for recorders such as a video or a servo-log exporter.
+step of the batch and the actions sent at it.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from __future__ import annotations
 import math
 import pickle
 import time
+import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,7 +40,10 @@ from common import (
 
 import irondog
 from irondog import _native
-from irondog.kinematics import leg_fk
+from irondog.gait import foot_targets
+from irondog.hardware import export_servo_csv
+from irondog.kinematics import leg_fk, leg_ik
+from irondog.render import Renderer, write_video
 from irondog.robot import Robot
 
 GRAVITY = 9.81
@@ -104,11 +110,16 @@ class Policy(Protocol):
 
 
 class StepObserver(Protocol):
-    """Sees a rollout: ``on_reset`` after the reset, ``on_step`` after each control step with the
-    mask of envs still in their episode before that step, ``on_end`` once all are done."""
+    """Sees a rollout: ``on_reset`` after the reset, ``on_action`` with the actions just before
+    each control step, ``on_step`` after it with the mask of envs still in their episode before
+    that step, ``on_end`` once all are done."""
 
     def on_reset(self, sim: _native.BatchSim) -> None:
         """Called once after the batch is reset."""
+        ...
+
+    def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
+        """Called with the (N, 12) actions about to be sent at control step ``step``."""
         ...
 
     def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
@@ -223,6 +234,9 @@ class Recorder:
         self.start_yaw = self._prev_yaw.copy()
         self._prev_xy = poses[:, :2].astype(np.float64)
 
+    def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
+        """Nothing to record before the step."""
+
     def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
         """Record this step of every env (the mask says which were still in their episode)."""
         poses = sim.trunk_poses()
@@ -246,6 +260,136 @@ class Recorder:
         self.active.append(active.copy())
         self.trace_q.append(sim.joint_positions()[0].astype(np.float64))
         self.trace_t.append((step + 1) * self.dt)
+
+    def on_end(self, sim: _native.BatchSim) -> None:
+        """Nothing to finish."""
+
+
+@dataclass
+class VideoRecorder:
+    """Frames of env 0's episode: the reset pose, then the pose after every ``every``-th control
+    step while env 0 is still in its first episode (1 + ⌊T / every⌋ frames for T steps)."""
+
+    renderer: Renderer
+    every: int = 1
+    frames: list[npt.NDArray[np.uint8]] = field(default_factory=list)
+
+    def on_reset(self, sim: _native.BatchSim) -> None:
+        """The first frame: the reset pose."""
+        self.frames.append(self.renderer.render(sim, 0))
+
+    def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
+        """Nothing to draw before the step."""
+
+    def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
+        """A frame after every ``every``-th step of env 0's episode."""
+        if active[0] and (step + 1) % self.every == 0:
+            self.frames.append(self.renderer.render(sim, 0))
+
+    def on_end(self, sim: _native.BatchSim) -> None:
+        """Nothing to finish."""
+
+
+def _action_scales(robot: Robot) -> tuple[float, float]:
+    """``task.action.foot_scale`` (m) and ``task.action.joint_scale`` (rad) of the robot."""
+    action = tomllib.loads(robot.config_toml())["task"]["action"]
+    return float(action["foot_scale"]), float(action["joint_scale"])
+
+
+@dataclass
+class ServoLog:
+    """The joint targets (rad, (T, 12)) env 0 commanded at each control step of its first
+    episode, for :func:`irondog.hardware.export_servo_csv`.
+
+    The binding has no getter for the commanded targets, so they are recomputed from the action
+    exactly as the env maps it (``irondog-sim`` ``task::joint_targets``) at the step's gait time
+    and command: ``joint`` mode maps [-1, 1] onto the joint limits; ``residual_joint`` adds
+    ``joint_scale``·a to the baseline targets, clipped to the limits; ``residual_foot`` moves the
+    Bezier foot targets by ``foot_scale``·a and solves ``leg_ik``. A foot target outside the
+    workspace is clamped by the env with an IK that Python does not expose; for such a leg the
+    measured joint angles after the step are logged instead and counted in
+    ``legs_from_measured``. ``mismatched_clamps`` counts the steps where the clamped legs found
+    here differ in number from the env's ``clamped`` (0 when the recomputation agrees)."""
+
+    robot: Robot
+    action_mode: str
+    gait: str = "trot"
+    targets: list[npt.NDArray[np.float64]] = field(default_factory=list)
+    legs_from_measured: int = 0
+    mismatched_clamps: int = 0
+    foot_scale: float = field(init=False)
+    joint_scale: float = field(init=False)
+    limits: npt.NDArray[np.float64] = field(init=False, repr=False)
+    _pending: npt.NDArray[np.float64] | None = None
+    _unreachable: list[int] = field(default_factory=list)
+    _clamped: int = 0
+    _done: bool = False
+
+    def __post_init__(self) -> None:
+        if self.action_mode not in ("residual_foot", "residual_joint", "joint"):
+            raise ValueError(
+                "action_mode: expected residual_foot, residual_joint or joint, "
+                f"got {self.action_mode!r}"
+            )
+        self.foot_scale, self.joint_scale = _action_scales(self.robot)
+        self.limits = np.array(self.robot.joint_limits(), dtype=np.float64)
+
+    def commanded(
+        self, action: npt.ArrayLike, t: float, command: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], list[int], int]:
+        """The joint targets (12,) for one env's action at gait time ``t`` (s) and command
+        ``[vx, vy, yaw_rate]``, the legs (indices) whose foot target was out of reach (their
+        entries are NaN), and the number of legs the env counts as clamped (out of reach, or a
+        ``residual_joint`` target clipped to the joint limits)."""
+        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        lo, hi = self.limits[:, 0], self.limits[:, 1]
+        if self.action_mode == "joint":
+            return lo + 0.5 * (a + 1.0) * (hi - lo), [], 0
+        vx, vy, wz = (float(c) for c in np.asarray(command, dtype=np.float64))
+        feet = foot_targets(t, self.gait, vx=vx, vy=vy, yaw_rate=wz, robot=self.robot)
+        if self.action_mode == "residual_foot":
+            feet = feet + self.foot_scale * a.reshape(4, 3)
+        q = np.full(12, np.nan)
+        unreachable: list[int] = []
+        for k, leg in enumerate(irondog.LEG_NAMES):
+            try:
+                q[3 * k : 3 * k + 3] = leg_ik(leg, feet[k], self.robot)
+            except irondog.UnreachableError:
+                unreachable.append(k)
+        clamped = len(unreachable)
+        if self.action_mode == "residual_joint":
+            v = q + self.joint_scale * a
+            q = np.clip(v, lo, hi)
+            hit = (q != v).reshape(4, 3).any(axis=1)
+            clamped += sum(1 for k in range(4) if hit[k] and k not in unreachable)
+        return q, unreachable, clamped
+
+    def on_reset(self, sim: _native.BatchSim) -> None:
+        """Nothing before the first action."""
+
+    def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
+        """Recompute env 0's targets for this step's action."""
+        if self._done:
+            return
+        t = float(sim.gait_times()[0])
+        q, self._unreachable, self._clamped = self.commanded(actions[0], t, sim.commands()[0])
+        self._pending = q
+
+    def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
+        """Keep the step's targets while env 0 is in its first episode."""
+        if self._done or not active[0]:
+            self._done = True
+            return
+        assert self._pending is not None
+        q = self._pending
+        if self._unreachable:
+            measured = sim.joint_positions()[0].astype(np.float64)
+            for k in self._unreachable:
+                q[3 * k : 3 * k + 3] = measured[3 * k : 3 * k + 3]
+            self.legs_from_measured += len(self._unreachable)
+        if self._clamped != int(sim.clamped[0]):
+            self.mismatched_clamps += 1
+        self.targets.append(q)
 
     def on_end(self, sim: _native.BatchSim) -> None:
         """Nothing to finish."""
@@ -299,6 +443,8 @@ def rollout(
     step = 0
     while active.any():
         actions = policy.act(obs, sim)
+        for w in watchers:
+            w.on_action(sim, step, actions)
         out_obs, _, term, trunc, bad = sim.step(actions)
         obs = out_obs.copy()
         for w in watchers:
@@ -523,12 +669,26 @@ class Args:
     """Write the metrics (and the scenario) as JSON to this path."""
     plots: Path | None = None
     """Write PNG plots to this folder."""
+    video: Path | None = None
+    """Render the first policy's first episode (seed ``seed``) to this .mp4 or .gif."""
+    video_every: int = 1
+    """Keep every K-th control step's frame in ``--video`` (1: all, at 50 fps; the video plays
+    at round(50 / K) fps, real time when K divides 50)."""
+    video_size: tuple[int, int] = (480, 360)
+    """Width and height of the ``--video`` frames (pixels)."""
+    export_servo: Path | None = None
+    """Write the first policy's first-episode servo command stream (50 Hz pulse widths, the
+    ``irondog.hardware`` CSV) to this path."""
 
 
 def main(args: Args) -> dict[str, Any]:
     """Evaluate ``args.policy`` (and ``args.compare``); returns what ``--json`` writes."""
     if args.episodes < 1:
         raise ValueError(f"episodes: expected ≥ 1, got {args.episodes}")
+    if args.video is not None and args.video.suffix.lower() not in (".mp4", ".gif"):
+        raise ValueError(f"video: expected a .mp4 or .gif path, got {str(args.video)!r}")
+    if args.video_every < 1:
+        raise ValueError(f"video_every: expected ≥ 1, got {args.video_every}")
     hp = load_hyperparams(args.hyperparams, args.env_id)
     kw = scenario_kwargs(
         hp.get("env_kwargs", {}),
@@ -545,6 +705,15 @@ def main(args: Args) -> dict[str, Any]:
     policies = [make_policy(s, base_mode, deterministic=not args.stochastic) for s in specs]
     if len(policies) == 2 and policies[0].name == policies[1].name:
         policies[1].name = f"{policies[1].name} (2)"
+    gait = str(kw.get("gait", "trot"))
+    video = None
+    if args.video is not None:
+        width, height = args.video_size
+        video = VideoRecorder(Renderer(width, height, robot=robot), every=args.video_every)
+    servo = None
+    if args.export_servo is not None:
+        servo = ServoLog(robot, policies[0].action_mode, gait=gait)
+    first: list[StepObserver] = [o for o in (video, servo) if o is not None]
     rollouts = [
         rollout(
             p,
@@ -552,10 +721,11 @@ def main(args: Args) -> dict[str, Any]:
             episodes=args.episodes,
             seed=args.seed,
             terrain=str(kw.get("terrain", "flat")),
-            gait=str(kw.get("gait", "trot")),
+            gait=gait,
             num_threads=args.num_threads,
+            observers=first if k == 0 else (),
         )
-        for p in policies
+        for k, p in enumerate(policies)
     ]
     results = {r.policy: summarize(r) for r in rollouts}
     print_table(results)
@@ -568,6 +738,47 @@ def main(args: Args) -> dict[str, Any]:
         },
         "metric_docs": METRIC_DOCS,
     }
+    if video is not None and args.video is not None:
+        fps = max(1, round(1.0 / (rollouts[0].record.dt * args.video_every)))
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        write_video(video.frames, args.video, fps=fps)
+        out["video"] = {
+            "path": str(args.video),
+            "policy": rollouts[0].policy,
+            "episode_steps": int(rollouts[0].lengths[0]),
+            "frames": len(video.frames),
+            "every": args.video_every,
+            "fps": fps,
+            "size": [args.video_size[0], args.video_size[1]],
+        }
+        print(f"video: {len(video.frames)} frames at {fps} fps -> {args.video}")
+    if servo is not None and args.export_servo is not None:
+        dt = rollouts[0].record.dt
+        args.export_servo.parent.mkdir(parents=True, exist_ok=True)
+        cmd = export_servo_csv(np.array(servo.targets), args.export_servo, dt=dt, robot=robot)
+        report = cmd.report()
+        out["servo_export"] = {
+            "path": str(args.export_servo),
+            "policy": rollouts[0].policy,
+            "rows": len(servo.targets),
+            "dt": dt,
+            "action_mode": servo.action_mode,
+            "source": "commanded joint targets, recomputed from the actions",
+            "legs_from_measured": servo.legs_from_measured,
+            "mismatched_clamps": servo.mismatched_clamps,
+            **report,
+        }
+        print(
+            f"servo export: {len(servo.targets)} rows at {1.0 / dt:g} Hz -> {args.export_servo}; "
+            f"clamped {report['clamped']} of {report['commands']} servo commands; "
+            f"{servo.legs_from_measured} leg targets from measured angles (out of reach)"
+        )
+        for name, r in report["servos"].items():
+            if r["knee_clamped"] or r["pulse_clamped"]:
+                print(
+                    f"  {name}: {r['knee_clamped']} knee-range clamps, "
+                    f"{r['pulse_clamped']} pulse-limit clamps"
+                )
     if args.plots is not None:
         args.plots.mkdir(parents=True, exist_ok=True)
         plot_roll_pitch(rollouts, args.plots / "roll_pitch.png")
