@@ -33,6 +33,8 @@ def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path) -> Non
         assert r["position error (mm)"] <= 5.0, r
         assert r["angle error (deg)"] <= 2.0, r
         assert r["peak foot slip (mm)"] <= 2.0, r
+    creep = res.summary["foot creep at rest, end of the settle hold (mm/s)"]
+    assert 0.0 <= creep < 0.1, creep
     assert res.passed
     assert (tmp_path / "bp.png").stat().st_size > 0
 

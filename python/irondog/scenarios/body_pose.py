@@ -9,7 +9,10 @@ and z, then pitch, roll and yaw. Each is a 2 s smoothstep ramp from the standing
 hold, a 2 s ramp back and a 1 s hold. Measured relative to the settled standing pose just
 before each case: the trunk pose at the end of the hold (``sim.trunk_poses()``) against the
 commanded one, and the horizontal travel of each foot centre (``sim.foot_positions()``) over
-the case. The paper gives no amplitudes; these lie inside the workspace with margin.
+the case. The summary also gives the feet's creep at rest (the largest horizontal foot-centre
+speed over the last second of the settle hold, no motion commanded), the contact model's drift
+that the cases' slip builds on. The paper gives no amplitudes; these lie inside the workspace
+with margin.
 """
 
 from __future__ import annotations
@@ -50,6 +53,8 @@ CASES: tuple[tuple[int, str, int, float], ...] = (
 QUICK_CASES = (0, 6, 10)
 RAMP, HOLD = 100, 50
 SETTLE_RAMP, SETTLE_HOLD = 50, 100
+CREEP_WINDOW = 50
+"""Control steps at the end of the settle hold over which the feet's creep at rest is measured."""
 POS_TOL, ANG_TOL, SLIP_TOL = 5e-3, 2.0 * DEG, 2e-3
 
 
@@ -99,8 +104,13 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
     for k in range(SETTLE_RAMP):
         u = smoothstep((k + 1) / SETTLE_RAMP)
         step(zero, feet_table5 + u * (feet - feet_table5))
-    for _ in range(SETTLE_HOLD):
+    for _ in range(SETTLE_HOLD - CREEP_WINDOW):
         step(zero, feet)
+    creep_start = sim.foot_positions()[0].astype(np.float64)
+    for _ in range(CREEP_WINDOW):
+        step(zero, feet)
+    creep_travel = np.linalg.norm((sim.foot_positions()[0] - creep_start)[:, :2], axis=1)
+    creep_rate = float(creep_travel.max()) / (CREEP_WINDOW * sim.control_dt)
     for series in trace.values():
         series.clear()
     sliding[:] = 0.0
@@ -163,6 +173,7 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
             "worst position error (mm)": round(max(r["position error (mm)"] for r in rows), 2),
             "worst angle error (deg)": round(max(r["angle error (deg)"] for r in rows), 2),
             "worst peak foot slip (mm)": round(max(r["peak foot slip (mm)"] for r in rows), 2),
+            "foot creep at rest, end of the settle hold (mm/s)": round(1e3 * creep_rate, 3),
             "timing": f"{RAMP * 0.02:.1f} s ramp, {HOLD * 0.02:.1f} s hold, and back, per case",
             "stance": "Table 5 standing feet + gait.stance_x_offset (the stand pattern)",
         },
