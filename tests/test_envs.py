@@ -471,7 +471,15 @@ def test_max_episode_steps_conflicting_with_the_config_dict() -> None:
             r"unknown key `task.max_episod_steps`; closest valid keys: task.max_episode_steps",
         ),
         ({"task.control_dt": 0}, r"`task.control_dt` must be a finite number > 0, got 0"),
-        ({"task.control_dt": 0.013}, r"divide control_dt = 0.013 s"),
+        (
+            {"task.control_dt": 0.013},
+            r"`task.physics_dt` must be a step that divides task.control_dt = 0.013 s",
+        ),
+        (
+            {"task.physics_dt": 0.003},
+            r"`task.physics_dt` must be a step that divides task.control_dt = 0.02 s into a "
+            r"whole number of steps, got 0.003",
+        ),
         ({"trunk.mass": -1.0}, r"`trunk.mass` must be a finite number > 0"),
         ({"task.max_episode_steps": 0}, r"`task.max_episode_steps` must be at least 1"),
     ],
@@ -567,3 +575,12 @@ def test_docstrings_follow_the_gymnasium_layout() -> None:
         assert "SubprocVecEnv" in doc and "AsyncVectorEnv" in doc
         assert "`task.reward.scales.height` = -50 ×" in doc
     assert "SAME_STEP" in (TrotVectorEnv.__doc__ or "")
+
+
+def test_physics_dt_comes_from_the_config() -> None:
+    assert TrotEnv().physics_dt == 0.005
+    env = TrotEnv(config={"task.physics_dt": 0.004})
+    assert env.physics_dt == 0.004 and env.dt == 0.02
+    env.reset(seed=0)
+    _, _, terminated, _, _ = env.step(np.zeros(12, np.float32))
+    assert not terminated

@@ -269,6 +269,9 @@ pub struct RandomizationConfig {
 pub struct TaskConfig {
     /// Control step (s): 50 Hz, the paper's 20 ms sensor period. Default 0.02.
     pub control_dt: f64,
+    /// Physics step (s); `control_dt` must be a whole number of them. Default 0.005, the
+    /// largest step at which the default servo law stands and trots (docs/performance.md).
+    pub physics_dt: f64,
     /// Episode length limit in control steps (truncation). Default 1000 (20 s).
     pub max_episode_steps: u32,
     /// Commands.
@@ -300,6 +303,17 @@ impl TaskConfig {
     /// Check every value.
     pub fn validate(&self) -> Result<()> {
         check_positive("task.control_dt", self.control_dt)?;
+        check_positive("task.physics_dt", self.physics_dt)?;
+        let substeps = self.control_dt / self.physics_dt;
+        check_value(
+            "task.physics_dt",
+            self.physics_dt,
+            (substeps - substeps.round()).abs() < 1e-9 && substeps.round() >= 1.0,
+            &format!(
+                "a step that divides task.control_dt = {} s into a whole number of steps",
+                self.control_dt
+            ),
+        )?;
         check_value(
             "task.max_episode_steps",
             f64::from(self.max_episode_steps),

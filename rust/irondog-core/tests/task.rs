@@ -52,3 +52,16 @@ fn task_overrides_and_errors_name_the_field() {
         other => panic!("expected InvalidValue, got {other:?}"),
     }
 }
+
+#[test]
+fn physics_dt_must_divide_the_control_step() {
+    let o = |k: &str, v: f64| vec![(k.to_string(), toml::Value::Float(v))];
+    let c = RobotConfig::with_overrides(None, &o("task.physics_dt", 0.004)).expect("0.02 / 0.004");
+    assert_eq!(c.task.physics_dt, 0.004);
+    for bad in [0.0, -0.005, 0.003, 0.03] {
+        match RobotConfig::with_overrides(None, &o("task.physics_dt", bad)) {
+            Err(Error::InvalidValue { field, .. }) => assert_eq!(field, "task.physics_dt"),
+            other => panic!("physics_dt {bad}: expected InvalidValue, got {other:?}"),
+        }
+    }
+}

@@ -38,7 +38,8 @@ pub struct EnvOptions {
     /// The gait preset (`"default"` or `"paper"`). Default `"default"`.
     pub gait_preset: String,
     /// The world's parameters before the episode's randomization (friction, masses, servo
-    /// strength, latency and ground are set per episode); `None`: `WorldParams::new(model)`.
+    /// strength, latency and ground are set per episode; the physics and control steps come from
+    /// `task.physics_dt` and `task.control_dt`); `None`: `WorldParams::new(model)`.
     pub world: Option<WorldParams>,
     /// Uniform noise bound on the initial joint angles (rad). Default 0.02.
     pub joint_noise: f64,
@@ -123,6 +124,7 @@ impl Env {
             .clone()
             .unwrap_or_else(|| WorldParams::new(model));
         base.control_dt = cfg.control_dt;
+        base.dt = cfg.physics_dt;
         base.validate()?;
         let feet = kinematics::standing_feet(model);
         let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
