@@ -1,11 +1,17 @@
 # PPO hyperparameters per env id (rl-baselines3-zoo layout), read by train/train.py; the
 # `env_kwargs` block is also the default scenario of train/evaluate.py.
 #
-# The default scenario: rough ground (±4 cm) with random pushes (1 per second on average, up to
-# 0.6 m/s), ±20 % link masses and ±20 % servo strength, where the open-loop trot falls in about a
-# fifth of its 20 s episodes (28 of 128 with train/evaluate.py --episodes 128). The policy
-# learns a foot-target residual over that trot. 1.3 M steps take 11-16 min on the 2-core
-# machine (1 sim thread, 1 torch thread), up to about 25 min when it is busy.
+# The default scenario: velocity commands drawn per episode (vx 0.05-0.2 m/s, yaw rate
+# ±0.2 rad/s) on flat ground with ±10 % link masses and servo strength. The open-loop trot
+# follows them poorly (its stance feet slip: vx tracking RMS 0.106 m/s, yaw rate 0.430 rad/s over
+# 64 episodes of train/evaluate.py); the policy learns a foot-target residual over it. A small
+# initial action noise (log_std_init -3: σ ≈ 1.5 mm of foot offset) keeps the exploring policy
+# near the trot; at -1.5 (6.7 mm) the noise broke the gait and PPO settled below the baseline.
+# 1.3 M steps take 8-15 min on the 2-core machine (1 sim thread, 1 torch thread).
+#
+# A harder scenario was tried first (results/eval_D_vs_trot.json): rough ground of ±4 cm, pushes
+# of up to 0.6 m/s once a second, ±20 % masses and strength. There the policy fell 4.7x less
+# often than the trot but learned to stand its ground instead of walking.
 irondog/Trot-v0:
   n_envs: 16
   n_timesteps: 1300000
@@ -26,24 +32,25 @@ irondog/Trot-v0:
       pi: [128, 128]
       vf: [128, 128]
     activation_fn: elu
-    log_std_init: -1.5
+    log_std_init: -3.0
   normalize:
     norm_obs: true
     norm_reward: true
     clip_obs: 10.0
   env_kwargs:
     action_mode: residual_foot
-    terrain: rough
+    terrain: flat
     max_episode_steps: 1000
     gait: trot
     config:
-      task.terrain.rough_amplitude: 0.04
-      task.randomization.push_rate: 1.0
-      task.randomization.push_velocity: 0.6
-      task.randomization.link_mass: 0.2
-      task.randomization.servo_strength: 0.2
-      # A fall must cost more than any stretch of low reward: alive 1.0 per step (default 0.2),
-      # with the velocity tracking weighted 2.0 (default 1.0) in a 0.15 m/s kernel (default 0.1).
+      task.commands.vx: [0.05, 0.2]
+      task.commands.yaw_rate: [-0.2, 0.2]
+      task.randomization.link_mass: 0.1
+      task.randomization.servo_strength: 0.1
+      # A fall must cost more than any stretch of low reward: alive 1.0 per step (default 0.2).
       task.reward.scales.alive: 1.0
+      # Tracking weighted up (defaults 1.0 and 0.5) in kernels of 0.1 m/s and 0.2 rad/s.
       task.reward.scales.tracking_lin_vel: 2.0
-      task.reward.tracking_sigma: 0.15
+      task.reward.tracking_sigma: 0.1
+      task.reward.scales.tracking_yaw_rate: 1.0
+      task.reward.yaw_tracking_sigma: 0.2

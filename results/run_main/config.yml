@@ -1,0 +1,48 @@
+hyperparams:
+  n_envs: 16
+  n_timesteps: 1300000
+  policy: MlpPolicy
+  n_steps: 256
+  batch_size: 1024
+  n_epochs: 5
+  gamma: 0.99
+  gae_lambda: 0.95
+  learning_rate: 0.0003
+  clip_range: 0.2
+  ent_coef: 0.0
+  vf_coef: 0.5
+  max_grad_norm: 0.5
+  target_kl: 0.05
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 128
+      - 128
+      vf:
+      - 128
+      - 128
+    activation_fn: elu
+    log_std_init: -3.0
+  normalize:
+    norm_obs: true
+    norm_reward: true
+    clip_obs: 10.0
+env_kwargs:
+  action_mode: residual_foot
+  terrain: flat
+  max_episode_steps: 1000
+  gait: trot
+  config:
+    task.commands.vx:
+    - 0.05
+    - 0.2
+    task.commands.yaw_rate:
+    - -0.2
+    - 0.2
+    task.randomization.link_mass: 0.1
+    task.randomization.servo_strength: 0.1
+    task.reward.scales.alive: 1.0
+    task.reward.scales.tracking_lin_vel: 2.0
+    task.reward.tracking_sigma: 0.1
+    task.reward.scales.tracking_yaw_rate: 1.0
+    task.reward.yaw_tracking_sigma: 0.2
