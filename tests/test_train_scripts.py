@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import shutil
 import subprocess
 import sys
 from dataclasses import dataclass
@@ -98,6 +99,27 @@ def test_train_writes_the_run_folder(trained_run: Path) -> None:
     assert summary["env_kwargs"]["config"]["task.terrain.rough_amplitude"] == 0.01
     assert _finite(summary)
     assert math.isfinite(summary["ep_rew_mean"])
+
+
+def test_train_resume_continues_the_run(trained_run: Path, tmp_path: Path) -> None:
+    run = tmp_path / "resumed"
+    shutil.copytree(trained_run, run)
+    out = _run(
+        "train.py",
+        "--resume",
+        str(run),
+        "--total-timesteps",
+        "256",
+        "--no-progress-bar",
+        "--json",
+        str(tmp_path / "resume.json"),
+    )
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "resume.json").read_text())
+    assert summary["timesteps"] == 768 and summary["trained_timesteps"] == 256
+    with (run / "learning_curve.csv").open(newline="") as f:
+        steps = [int(r["timesteps"]) for r in csv.DictReader(f)]
+    assert steps[:2] == [256, 512] and steps[-1] == 768
 
 
 def test_train_refuses_to_overwrite(trained_run: Path) -> None:
