@@ -28,14 +28,9 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 import irondog
 from irondog import _native
+from irondog.envs import ACTION_MODES, TERRAINS
 from irondog.errors import ArgumentError
 from irondog.robot import ConfigArg, Robot
-
-ACTION_MODES = ("residual_foot", "residual_joint", "joint")
-"""The action modes of the native batch."""
-
-TERRAINS = ("flat", "rough", "slope", "tilt")
-"""The terrains of the native batch."""
 
 INFO_SCALARS = ("sim_unstable", "x_velocity", "distance", "roll", "pitch")
 """The per-step scalars put in every info dict, besides ``reward/<term>``."""

@@ -385,6 +385,9 @@ pub struct RobotWorld {
     total_mass: f64,
     joints: [JointInfo; 12],
     armature: [ArmatureSlot; 12],
+    /// Per leg: its servo damping goes through rapier's implicit DoF damping (see
+    /// [`ServoIntegration`]); fixed when the world is built.
+    implicit_legs: [bool; 4],
     feet: [ColliderHandle; 4],
     servos: ServoBank,
     /// Joint angles and speeds of the last physics step (rad, rad/s).
@@ -791,6 +794,14 @@ impl RobotWorld {
             params.gravity[1] as f32,
             params.gravity[2] as f32,
         );
+        // Legs whose servo damping rapier integrates implicitly: all three joints multibody DoFs.
+        let implicit_legs = Leg::ALL.map(|leg| {
+            let i = 3 * leg.index();
+            params.servo_integration != ServoIntegration::Explicit
+                && armature[i..i + 3]
+                    .iter()
+                    .all(|a| matches!(a, ArmatureSlot::Dof { .. }))
+        });
         let mut world = RobotWorld {
             model: model.clone(),
             sixbar,
@@ -820,6 +831,7 @@ impl RobotWorld {
             total_mass,
             joints,
             armature,
+            implicit_legs,
             feet,
             q: [0.0; 12],
             qd: [0.0; 12],
@@ -1042,10 +1054,7 @@ impl RobotWorld {
             let i = 3 * leg.index();
             let s = leg.side();
             let r = ratios[leg.index()];
-            let implicit = self.params.servo_integration != ServoIntegration::Explicit
-                && self.armature[i..i + 3]
-                    .iter()
-                    .all(|a| matches!(a, ArmatureSlot::Dof { .. }));
+            let implicit = self.implicit_legs[leg.index()];
             // The torque applied explicitly by each servo, and whether its damping is implicit.
             let mut explicit = [0.0; 3];
             let mut damped = [false; 3];
