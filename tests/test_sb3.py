@@ -165,7 +165,7 @@ def test_attrs_methods_and_wrapping() -> None:
         env.get_attr("dt", indices=[3])
     cmds = env.env_method("commands")
     assert len(cmds) == 3
-    np.testing.assert_allclose(cmds[0], [0.15, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(cmds[0], [0.2, 0.0, 0.0], atol=1e-6)
     assert env.env_method("joint_positions", indices=[0])[0].shape == (12,)
     assert set(ENV_METHODS) <= set(dir(env.sim))
     with pytest.raises(AttributeError, match="method_name"):

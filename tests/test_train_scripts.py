@@ -231,8 +231,6 @@ def test_evaluate_writes_video_and_servo_stream(tmp_path: Path) -> None:
     assert export["rows"] == 20
     assert export["commands"] == 240
     assert export["clamped"] == int((mask != 0).sum()) == 0
-    assert export["legs_from_measured"] == 0
-    assert export["mismatched_clamps"] == 0
     assert set(export["servos"]) == {c[: -len("_us")] for c in CSV_COLUMNS[1:13]}
     assert "clamped 0 of 240 servo commands" in out.stdout
 
@@ -288,7 +286,7 @@ class _ConstantPolicy:
         return np.tile(self.action, (obs.shape[0], 1))
 
 
-def test_servo_log_recomputes_the_env_targets() -> None:
+def test_joint_targets_are_what_the_env_commanded() -> None:
     import irondog
     from irondog import _native
 
@@ -297,56 +295,45 @@ def test_servo_log_recomputes_the_env_targets() -> None:
     foot = _native.BatchSim(robot, 2, action_mode="residual_foot", num_threads=1)
     joint.reset(11)
     foot.reset(11)
-    logs = {m: evaluate.ServoLog(robot, m) for m in ("joint", "residual_foot", "residual_joint")}
+    np.testing.assert_allclose(joint.joint_targets(), joint.joint_positions(), atol=1e-6)
+    limits = np.array(robot.joint_limits())
+    lo, hi = limits[:, 0], limits[:, 1]
     zero = np.zeros((2, 12), dtype=np.float32)
     for _ in range(30):
         a = joint.baseline_actions()
-        t, cmd = float(foot.gait_times()[0]), foot.commands()[0]
-        q_joint, _, _ = logs["joint"].commanded(a[0], float(joint.gait_times()[0]), cmd)
-        q_foot, far, n_foot = logs["residual_foot"].commanded(zero[0], t, cmd)
-        q_res, _, n_res = logs["residual_joint"].commanded(zero[0], t, cmd)
-        assert far == [] and n_foot == n_res == 0
-        np.testing.assert_allclose(q_foot, q_joint, atol=1e-6)
-        np.testing.assert_allclose(q_res, q_joint, atol=1e-6)
         joint.step(a)
         foot.step(zero)
-    q_up, _, n_up = logs["residual_joint"].commanded(np.full(12, 2.0), t, cmd)
-    limits = np.array(robot.joint_limits())
-    np.testing.assert_allclose(q_up, np.minimum(q_res + 0.3, limits[:, 1]))
-    hit = (q_res + 0.3 > limits[:, 1]).reshape(4, 3).any(axis=1)
-    assert n_up == int(hit.sum())
+        want = lo + 0.5 * (np.clip(a.astype(np.float64), -1, 1) + 1.0) * (hi - lo)
+        np.testing.assert_allclose(joint.joint_targets(), want, atol=1e-12)
+        # The zero residual commands the baseline. The float32 joint action rounds it by < 1e-6
+        # rad, the two worlds drift apart by that much and the heading hold's yaw-rate command
+        # follows each one's yaw.
+        np.testing.assert_allclose(foot.joint_targets(), joint.joint_targets(), atol=1e-5)
 
 
-def test_servo_log_counts_out_of_reach_legs() -> None:
+def test_servo_log_records_the_clamped_targets_of_out_of_reach_feet() -> None:
     import irondog
 
     robot = irondog.make_robot({"task.max_episode_steps": 10, "task.action.foot_scale": 0.2})
     down = np.zeros(12, dtype=np.float32)
     down[2::3] = -1.0
-    log = evaluate.ServoLog(robot, "residual_foot")
+    log = evaluate.ServoLog()
+    counter = _ClampCounter()
     r = evaluate.rollout(
         _ConstantPolicy(down, "residual_foot"),
         robot,
         episodes=2,
         seed=3,
         terrain="flat",
-        observers=[log],
+        observers=[log, counter],
     )
+    # Every foot pushed 0.2 m down is out of reach: the env clamps it to the workspace.
+    assert counter.total == 40
     assert int(r.lengths[0]) == len(log.targets) == 10
-    assert log.legs_from_measured == 40
-    assert log.mismatched_clamps == 0
-    assert np.all(np.isfinite(np.array(log.targets)))
-    log_ok = evaluate.ServoLog(robot, "residual_foot")
-    evaluate.rollout(
-        _ConstantPolicy(np.zeros(12, dtype=np.float32), "residual_foot"),
-        robot,
-        episodes=1,
-        seed=3,
-        terrain="flat",
-        observers=[log_ok],
-    )
-    assert log_ok.legs_from_measured == 0
-    assert log_ok.mismatched_clamps == 0
+    targets = np.array(log.targets)
+    limits = np.array(robot.joint_limits())
+    assert np.all(np.isfinite(targets))
+    assert np.all(targets >= limits[:, 0] - 1e-9) and np.all(targets <= limits[:, 1] + 1e-9)
 
 
 class _ClampCounter:
@@ -372,7 +359,7 @@ def test_servo_log_clamps_residual_joint_targets_like_the_env() -> None:
     import irondog
 
     robot = irondog.make_robot({"task.max_episode_steps": 10, "task.action.joint_scale": 1.5})
-    log = evaluate.ServoLog(robot, "residual_joint")
+    log = evaluate.ServoLog()
     counter = _ClampCounter()
     evaluate.rollout(
         _ConstantPolicy(np.ones(12, dtype=np.float32), "residual_joint"),
@@ -385,5 +372,4 @@ def test_servo_log_clamps_residual_joint_targets_like_the_env() -> None:
     limits = np.array(robot.joint_limits())
     targets = np.array(log.targets)
     assert counter.total > 0
-    assert log.mismatched_clamps == 0
     assert np.all(targets <= limits[:, 1]) and np.any(targets == limits[:, 1])

@@ -19,7 +19,6 @@ from __future__ import annotations
 import math
 import pickle
 import time
-import tomllib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -42,7 +41,7 @@ import irondog
 from irondog import _native
 from irondog.gait import foot_targets
 from irondog.hardware import export_servo_csv
-from irondog.kinematics import leg_fk, leg_ik
+from irondog.kinematics import leg_fk
 from irondog.render import Renderer, write_video
 from irondog.robot import Robot
 
@@ -290,106 +289,28 @@ class VideoRecorder:
         """Nothing to finish."""
 
 
-def _action_scales(robot: Robot) -> tuple[float, float]:
-    """``task.action.foot_scale`` (m) and ``task.action.joint_scale`` (rad) of the robot."""
-    action = tomllib.loads(robot.config_toml())["task"]["action"]
-    return float(action["foot_scale"]), float(action["joint_scale"])
-
-
 @dataclass
 class ServoLog:
     """The joint targets (rad, (T, 12)) env 0 commanded at each control step of its first
-    episode, for :func:`irondog.hardware.export_servo_csv`.
+    episode, for :func:`irondog.hardware.export_servo_csv`: read from the env after each step
+    (``BatchSim.joint_targets()``), so they are exactly what its servos were sent, after the
+    env's workspace and joint-limit clamps."""
 
-    The binding has no getter for the commanded targets, so they are recomputed from the action
-    exactly as the env maps it (``irondog-sim`` ``task::joint_targets``) at the step's gait time
-    and command: ``joint`` mode maps [-1, 1] onto the joint limits; ``residual_joint`` adds
-    ``joint_scale``·a to the baseline targets, clipped to the limits; ``residual_foot`` moves the
-    Bezier foot targets by ``foot_scale``·a and solves ``leg_ik``. A foot target outside the
-    workspace is clamped by the env with an IK that Python does not expose; for such a leg the
-    measured joint angles after the step are logged instead and counted in
-    ``legs_from_measured``. ``mismatched_clamps`` counts the steps where the clamped legs found
-    here differ in number from the env's ``clamped`` (0 when the recomputation agrees)."""
-
-    robot: Robot
-    action_mode: str
-    gait: str = "trot"
     targets: list[npt.NDArray[np.float64]] = field(default_factory=list)
-    legs_from_measured: int = 0
-    mismatched_clamps: int = 0
-    foot_scale: float = field(init=False)
-    joint_scale: float = field(init=False)
-    limits: npt.NDArray[np.float64] = field(init=False, repr=False)
-    _pending: npt.NDArray[np.float64] | None = None
-    _unreachable: list[int] = field(default_factory=list)
-    _clamped: int = 0
     _done: bool = False
-
-    def __post_init__(self) -> None:
-        if self.action_mode not in ("residual_foot", "residual_joint", "joint"):
-            raise ValueError(
-                "action_mode: expected residual_foot, residual_joint or joint, "
-                f"got {self.action_mode!r}"
-            )
-        self.foot_scale, self.joint_scale = _action_scales(self.robot)
-        self.limits = np.array(self.robot.joint_limits(), dtype=np.float64)
-
-    def commanded(
-        self, action: npt.ArrayLike, t: float, command: npt.ArrayLike
-    ) -> tuple[npt.NDArray[np.float64], list[int], int]:
-        """The joint targets (12,) for one env's action at gait time ``t`` (s) and command
-        ``[vx, vy, yaw_rate]``, the legs (indices) whose foot target was out of reach (their
-        entries are NaN), and the number of legs the env counts as clamped (out of reach, or a
-        ``residual_joint`` target clipped to the joint limits)."""
-        a = np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
-        lo, hi = self.limits[:, 0], self.limits[:, 1]
-        if self.action_mode == "joint":
-            return lo + 0.5 * (a + 1.0) * (hi - lo), [], 0
-        vx, vy, wz = (float(c) for c in np.asarray(command, dtype=np.float64))
-        feet = foot_targets(t, self.gait, vx=vx, vy=vy, yaw_rate=wz, robot=self.robot)
-        if self.action_mode == "residual_foot":
-            feet = feet + self.foot_scale * a.reshape(4, 3)
-        q = np.full(12, np.nan)
-        unreachable: list[int] = []
-        for k, leg in enumerate(irondog.LEG_NAMES):
-            try:
-                q[3 * k : 3 * k + 3] = leg_ik(leg, feet[k], self.robot)
-            except irondog.UnreachableError:
-                unreachable.append(k)
-        clamped = len(unreachable)
-        if self.action_mode == "residual_joint":
-            v = q + self.joint_scale * a
-            q = np.clip(v, lo, hi)
-            hit = (q != v).reshape(4, 3).any(axis=1)
-            clamped += sum(1 for k in range(4) if hit[k] and k not in unreachable)
-        return q, unreachable, clamped
 
     def on_reset(self, sim: _native.BatchSim) -> None:
         """Nothing before the first action."""
 
     def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
-        """Recompute env 0's targets for this step's action."""
-        if self._done:
-            return
-        t = float(sim.gait_times()[0])
-        q, self._unreachable, self._clamped = self.commanded(actions[0], t, sim.commands()[0])
-        self._pending = q
+        """Nothing before the step."""
 
     def on_step(self, sim: _native.BatchSim, step: int, active: npt.NDArray[np.bool_]) -> None:
         """Keep the step's targets while env 0 is in its first episode."""
         if self._done or not active[0]:
             self._done = True
             return
-        assert self._pending is not None
-        q = self._pending
-        if self._unreachable:
-            measured = sim.joint_positions()[0].astype(np.float64)
-            for k in self._unreachable:
-                q[3 * k : 3 * k + 3] = measured[3 * k : 3 * k + 3]
-            self.legs_from_measured += len(self._unreachable)
-        if self._clamped != int(sim.clamped[0]):
-            self.mismatched_clamps += 1
-        self.targets.append(q)
+        self.targets.append(sim.joint_targets()[0].copy())
 
     def on_end(self, sim: _native.BatchSim) -> None:
         """Nothing to finish."""
@@ -573,7 +494,7 @@ def plot_foot(rollouts: Sequence[Rollout], path: Path, robot: Robot) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from irondog.gait import foot_targets, pattern_info
+    from irondog.gait import pattern_info
 
     leg = irondog.LEG_NAMES.index(TRACE_LEG)
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -712,7 +633,7 @@ def main(args: Args) -> dict[str, Any]:
         video = VideoRecorder(Renderer(width, height, robot=robot), every=args.video_every)
     servo = None
     if args.export_servo is not None:
-        servo = ServoLog(robot, policies[0].action_mode, gait=gait)
+        servo = ServoLog()
     first: list[StepObserver] = [o for o in (video, servo) if o is not None]
     rollouts = [
         rollout(
@@ -762,16 +683,13 @@ def main(args: Args) -> dict[str, Any]:
             "policy": rollouts[0].policy,
             "rows": len(servo.targets),
             "dt": dt,
-            "action_mode": servo.action_mode,
-            "source": "commanded joint targets, recomputed from the actions",
-            "legs_from_measured": servo.legs_from_measured,
-            "mismatched_clamps": servo.mismatched_clamps,
+            "action_mode": policies[0].action_mode,
+            "source": "commanded joint targets, read from the env (BatchSim.joint_targets)",
             **report,
         }
         print(
             f"servo export: {len(servo.targets)} rows at {1.0 / dt:g} Hz -> {args.export_servo}; "
-            f"clamped {report['clamped']} of {report['commands']} servo commands; "
-            f"{servo.legs_from_measured} leg targets from measured angles (out of reach)"
+            f"clamped {report['clamped']} of {report['commands']} servo commands"
         )
         for name, r in report["servos"].items():
             if r["knee_clamped"] or r["pulse_clamped"]:

@@ -554,6 +554,7 @@ def _doc(vector: bool) -> str:
     act = task["action"]
     term = task["termination"]
     cmd = task["commands"]
+    hold = _fmt(float(cmd["heading_stiffness"]))
     dt = float(task["control_dt"])
     limit = int(task["max_episode_steps"])
     if vector:
@@ -642,7 +643,11 @@ uniform noise in ±0.02 rad, at rest. The episode's seed draws the velocity comm
 ``task.commands`` (shipped: vx {cmd["vx"]} m/s, vy {cmd["vy"]} m/s, yaw rate {cmd["yaw_rate"]}
 rad/s), the IMU and encoder biases (``task.sensors``), the domain randomization
 (``task.randomization``, off in the shipped config) and, for ``terrain="rough"``, the
-heightfield.
+heightfield. The heading hold (``task.commands.heading_stiffness`` = {hold} 1/s; 0 turns it
+off) then steers the yaw-rate command every step: the sampled yaw rate plus the gain times the
+heading error (the start heading advanced by the sampled yaw rate, minus the trunk's yaw),
+within the gait's largest yaw rate, as legged_gym's heading commands do. The command in the
+observation, followed by the gait and scored by the tracking terms, is that one.
 
 ## Episode End
 ### Termination

@@ -33,6 +33,10 @@ env_kwargs:
   max_episode_steps: 1000
   gait: trot
   config:
+    task.commands.vx:
+    - 0.15
+    - 0.15
+    task.commands.heading_stiffness: 0.0
     task.terrain.rough_amplitude: 0.04
     task.randomization.push_rate: 1.0
     task.randomization.push_velocity: 0.6

@@ -39,6 +39,7 @@ env_kwargs:
     task.commands.yaw_rate:
     - -0.2
     - 0.2
+    task.commands.heading_stiffness: 0.0
     task.randomization.link_mass: 0.1
     task.randomization.servo_strength: 0.1
     task.reward.scales.alive: 1.0

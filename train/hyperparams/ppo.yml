@@ -45,6 +45,9 @@ irondog/Trot-v0:
     config:
       task.commands.vx: [0.05, 0.2]
       task.commands.yaw_rate: [-0.2, 0.2]
+      # Yaw-rate commands held for the whole episode (the heading hold off): the policy learns to
+      # track them and to hold its own heading.
+      task.commands.heading_stiffness: 0.0
       task.randomization.link_mass: 0.1
       task.randomization.servo_strength: 0.1
       # A fall must cost more than any stretch of low reward: alive 1.0 per step (default 0.2).

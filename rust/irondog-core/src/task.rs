@@ -163,12 +163,18 @@ pub struct RewardConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CommandConfig {
-    /// Forward speed range [min, max] (m/s). Default [0.15, 0.15].
+    /// Forward speed range [min, max] (m/s). Default [0.2, 0.2].
     pub vx: [f64; 2],
     /// Lateral speed range [min, max] (m/s). Default [0, 0].
     pub vy: [f64; 2],
     /// Yaw rate range [min, max] (rad/s). Default [0, 0].
     pub yaw_rate: [f64; 2],
+    /// Heading hold gain k (1/s). Each control step the yaw-rate command becomes the sampled
+    /// yaw rate plus k times the heading error (the start heading advanced by the sampled yaw
+    /// rate, minus the trunk's yaw), within the gait's `max_yaw_rate`: the heading command of
+    /// legged_gym and Isaac Lab's velocity commands. 0 keeps the sampled yaw rate throughout.
+    /// Default 1.0.
+    pub heading_stiffness: f64,
 }
 
 /// How actions map to targets (the `[task.action]` table).
@@ -323,6 +329,12 @@ impl TaskConfig {
         ordered("task.commands.vx", self.commands.vx)?;
         ordered("task.commands.vy", self.commands.vy)?;
         ordered("task.commands.yaw_rate", self.commands.yaw_rate)?;
+        check_value(
+            "task.commands.heading_stiffness",
+            self.commands.heading_stiffness,
+            self.commands.heading_stiffness >= 0.0,
+            "a finite number >= 0 (1/s)",
+        )?;
         check_positive("task.action.foot_scale", self.action.foot_scale)?;
         check_positive("task.action.joint_scale", self.action.joint_scale)?;
         check_positive("task.termination.min_height", self.termination.min_height)?;

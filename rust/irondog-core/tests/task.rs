@@ -46,6 +46,16 @@ fn task_overrides_and_errors_name_the_field() {
             other => panic!("{key}: expected InvalidValue, got {other:?}"),
         }
     }
+    match RobotConfig::with_overrides(None, &o("task.commands.heading_stiffness", -1.0)) {
+        Err(Error::InvalidValue { field, message }) => {
+            assert_eq!(field, "task.commands.heading_stiffness");
+            assert!(
+                message.contains(">= 0") && message.contains("got -1"),
+                "{message}"
+            );
+        }
+        other => panic!("expected InvalidValue, got {other:?}"),
+    }
     let v = toml::Value::Array(vec![toml::Value::Float(0.2), toml::Value::Float(0.1)]);
     match RobotConfig::with_overrides(None, &[("task.commands.vx".to_string(), v)]) {
         Err(Error::InvalidValue { field, .. }) => assert_eq!(field, "task.commands.vx"),

@@ -554,6 +554,19 @@ impl BatchSim {
         self.per_world(py, 12, |w| w.joint_positions().to_vec())
     }
 
+    /// The joint targets (rad, `JOINT_NAMES` order) each env commanded at its last step, after
+    /// the workspace and joint-limit clamps (the start pose after a reset), (N, 12) float64 (a
+    /// new array).
+    fn joint_targets<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f64>>> {
+        let flat = self
+            .sim
+            .envs()
+            .iter()
+            .flat_map(|e| e.joint_targets())
+            .collect();
+        rows(py, flat, 12)
+    }
+
     /// Servo shaft torques of the last physics step (N·m), (N, 12) float32 (a new array).
     fn servo_torques<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
         self.per_world(py, 12, |w| w.servo_torques().to_vec())
@@ -589,8 +602,9 @@ impl BatchSim {
         rows(py, out, 4)
     }
 
-    /// Each env's velocity command `[vx (m/s), vy (m/s), yaw rate (rad/s)]`, (N, 3) float32
-    /// (a new array).
+    /// Each env's velocity command of the next step `[vx (m/s), vy (m/s), yaw rate (rad/s)]`,
+    /// the yaw rate with the heading hold's correction (the command in the observation), (N, 3)
+    /// float32 (a new array).
     fn commands<'py>(&self, py: Python<'py>) -> Result<Bound<'py, PyArray2<f32>>> {
         let out = self
             .sim

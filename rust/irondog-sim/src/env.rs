@@ -91,7 +91,14 @@ pub struct Env {
     standing_height: f64,
     world: Option<RobotWorld>,
     rng: Rng,
+    /// The command of the next step: the sampled one with the heading hold's yaw rate.
     command: Command,
+    /// The episode's sampled command.
+    sampled: Command,
+    /// The joint targets (rad) commanded at the last step; the start pose after a reset.
+    targets: [f64; 12],
+    /// The trunk's yaw at the reset (rad): the heading hold's start heading.
+    yaw0: f64,
     sensors: Sensors,
     episode: Option<Episode>,
     steps: u32,
@@ -141,6 +148,9 @@ impl Env {
             world: None,
             rng,
             command: Command::ZERO,
+            sampled: Command::ZERO,
+            targets: [0.0; 12],
+            yaw0: 0.0,
             sensors,
             episode: None,
             steps: 0,
@@ -180,10 +190,16 @@ impl Env {
         p.joint_offset = std::array::from_fn(|_| rng.range(-noise, noise));
         let world = RobotWorld::new(&self.model, p)?;
         self.x0 = world.trunk_position()[0];
+        self.targets = world.joint_positions();
+        self.yaw0 = {
+            let [w, x, y, z] = world.trunk_quaternion();
+            yaw(&UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z)))
+        };
         self.prev_linvel = v3(world.trunk_linvel());
         self.world = Some(world);
         self.rng = rng;
         self.command = command;
+        self.sampled = command;
         self.sensors = sensors;
         self.episode = Some(episode);
         self.steps = 0;
@@ -222,9 +238,44 @@ impl Env {
         self.base.dt
     }
 
-    /// The episode's command.
+    /// The command of the next step (the one in the observation): the episode's sampled
+    /// command, its yaw rate corrected by the heading hold (`task.commands.heading_stiffness`).
     pub fn command(&self) -> Command {
         self.command
+    }
+
+    /// The joint targets (rad, `JOINT_NAMES` order) commanded at the last step, after the
+    /// workspace and joint-limit clamps (what the servos were sent, before their latency); the
+    /// start pose after a reset.
+    pub fn joint_targets(&self) -> [f64; 12] {
+        self.targets
+    }
+
+    /// The episode's sampled command.
+    pub fn sampled_command(&self) -> Command {
+        self.sampled
+    }
+
+    /// The heading hold's target heading for the next step (rad): the yaw at the reset advanced
+    /// by the sampled yaw rate.
+    pub fn target_heading(&self) -> f64 {
+        self.yaw0 + self.sampled.yaw_rate * self.time()
+    }
+
+    /// The next step's command from the trunk's yaw: the sampled yaw rate plus
+    /// k·(target heading − yaw), the error wrapped to [−π, π), within the gait's
+    /// `max_yaw_rate`. With k = 0 it is the sampled command.
+    fn heading_command(&self, trunk_yaw: f64) -> Command {
+        let k = self.cfg.commands.heading_stiffness;
+        if k == 0.0 {
+            return self.sampled;
+        }
+        let error = wrap_angle(self.target_heading() - trunk_yaw);
+        let limit = self.gait.limits(self.opts.pattern).max_yaw_rate;
+        Command {
+            yaw_rate: (self.sampled.yaw_rate + k * error).clamp(-limit, limit),
+            ..self.sampled
+        }
     }
 
     /// The episode's randomization draw (`None` before the first reset).
@@ -420,6 +471,7 @@ impl Env {
         w.command_joints(&q).map_err(|e| Error::Unstable {
             message: e.to_string(),
         })?;
+        self.targets = q;
         if let Some(dv) = push {
             w.apply_push(dv)?;
         }
@@ -438,6 +490,7 @@ impl Env {
             self.standing_height,
         );
         self.prev_action = a;
+        self.command = self.heading_command(yaw(&state.trunk_rotation));
         let mut obs = [0.0f32; OBS_SIZE];
         self.observe(&state, &accel, &mut obs)?;
         if obs.iter().any(|v| !v.is_finite()) || terms.iter().any(|v| !v.is_finite()) {
@@ -471,6 +524,17 @@ impl Env {
             clamped,
         })
     }
+}
+
+/// The yaw (rad) of a rotation: its heading about the world z, in (−π, π].
+fn yaw(r: &UnitQuaternion<f64>) -> f64 {
+    let q = r.quaternion();
+    (2.0 * (q.w * q.k + q.i * q.j)).atan2(1.0 - 2.0 * (q.j * q.j + q.k * q.k))
+}
+
+/// An angle wrapped to [−π, π).
+fn wrap_angle(a: f64) -> f64 {
+    (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
 fn not_reset() -> Error {

@@ -1,5 +1,6 @@
 //! One robot episode: the baseline action, the reward terms, determinism, termination,
-//! truncation and recovery from a corrupted state. Short rollouts (debug builds).
+//! truncation, recovery from a corrupted state and the heading hold. Short rollouts (debug
+//! builds).
 
 use irondog_core::task::OBS_SIZE;
 use irondog_core::{RobotConfig, RobotModel};
@@ -90,12 +91,12 @@ fn reward_is_the_sum_of_its_terms_and_the_observation_is_finite() -> Result<()> 
         assert!(info.roll.abs() < 0.3 && info.pitch.abs() < 0.3);
     }
     assert!(r.obs.iter().all(|b| f32::from_bits(*b).is_finite()));
-    // The command sits at the end of the observation (default: vx = 0.15).
+    // The command sits at the end of the observation (default: vx = 0.2).
     let obs0: Vec<f32> = r.obs[..OBS_SIZE]
         .iter()
         .map(|b| f32::from_bits(*b))
         .collect();
-    assert!((obs0[OBS_SIZE - 3] - 0.15).abs() < 1e-6);
+    assert!((obs0[OBS_SIZE - 3] - 0.2).abs() < 1e-6);
     // The accelerometer reads about +g on z at rest.
     assert!((obs0[7] - 9.81).abs() < 0.5, "{}", obs0[7]);
     Ok(())
@@ -215,6 +216,76 @@ fn every_terrain_runs() -> Result<()> {
         let r = rollout(&mut e, 4, 5)?;
         for info in &r.infos {
             assert!(!info.terminated && !info.sim_unstable, "{t:?}: {info:?}");
+        }
+    }
+    Ok(())
+}
+
+fn yaw(q: [f64; 4]) -> f64 {
+    let [w, x, y, z] = q;
+    (2.0 * (w * z + x * y)).atan2(1.0 - 2.0 * (y * y + z * z))
+}
+
+fn model_with(overrides: &[(&str, toml::Value)]) -> RobotModel {
+    let o: Vec<(String, toml::Value)> = overrides
+        .iter()
+        .map(|(k, v)| (k.to_string(), v.clone()))
+        .collect();
+    RobotModel::new(RobotConfig::with_overrides(None, &o).expect("valid overrides"))
+}
+
+/// The heading hold: each step's command (the one in the observation) is the sampled yaw rate
+/// plus k·(target heading − yaw), wrapped and within the gait's max_yaw_rate, where the target
+/// is the start heading advanced by the sampled yaw rate; with k = 0 it is the sampled command.
+#[test]
+fn the_heading_hold_steers_the_yaw_rate_command() -> Result<()> {
+    let range = toml::Value::Array(vec![toml::Value::Float(-0.3), toml::Value::Float(0.3)]);
+    for k in [0.0, 1.5] {
+        let model = model_with(&[
+            ("task.commands.yaw_rate", range.clone()),
+            ("task.commands.heading_stiffness", toml::Value::Float(k)),
+        ]);
+        let limit = model.config.gait.trot.max_yaw_rate;
+        let mut e = Env::new(&model, EnvOptions::default())?;
+        e.reset(3)?;
+        let sampled = e.sampled_command();
+        assert_eq!(
+            e.command(),
+            sampled,
+            "the reset's command is the sampled one"
+        );
+        assert!(sampled.yaw_rate != 0.0);
+        let yaw0 = yaw(e.world().expect("reset").trunk_quaternion());
+        let mut obs = [0.0f32; OBS_SIZE];
+        let mut terms = [0.0f32; 8];
+        let mut largest_correction: f64 = 0.0;
+        for step in 1..=60u32 {
+            e.step(&[0.0; 12], &mut obs, &mut terms)?;
+            let c = e.command();
+            assert_eq!((c.vx, c.vy), (sampled.vx, sampled.vy));
+            assert_eq!(obs[OBS_SIZE - 1], c.yaw_rate as f32, "the observed command");
+            let target = yaw0 + sampled.yaw_rate * f64::from(step) * model.config.task.control_dt;
+            assert!((e.target_heading() - target).abs() < 1e-12);
+            let error = {
+                let d = target - yaw(e.world().expect("reset").trunk_quaternion());
+                (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+            };
+            let want = (sampled.yaw_rate + k * error).clamp(-limit, limit);
+            // The env normalizes rapier's f32 quaternion first.
+            assert!(
+                (c.yaw_rate - want).abs() < 1e-5,
+                "step {step}: {} vs {want}",
+                c.yaw_rate
+            );
+            largest_correction = largest_correction.max((c.yaw_rate - sampled.yaw_rate).abs());
+        }
+        if k == 0.0 {
+            assert_eq!(largest_correction, 0.0);
+        } else {
+            assert!(
+                largest_correction > 1e-3,
+                "the hold acted: {largest_correction}"
+            );
         }
     }
     Ok(())

@@ -1,6 +1,8 @@
-//! The baseline must walk: with zero residual, flat ground and the default command, seeded 20 s
+//! The baseline must walk: with zero residual, flat ground and the default command (0.2 m/s
+//! straight ahead, the start heading held by `task.commands.heading_stiffness`), seeded 20 s
 //! episodes (the initial joint angles randomized by `EnvOptions::default().joint_noise`) end
 //! without a fall, walk at least 0.1 m/s along the commanded direction and turn less than 15°.
+//! The full run also prints the open-loop trot's figures (the heading hold off).
 //! The default suite runs 8 episodes of 3 s and checks that none falls; the full bar (64
 //! episodes, no falls, the speed and the heading) runs with
 //! `cargo test --release -p irondog-sim --test walking -- --ignored --nocapture`, which also
@@ -121,10 +123,23 @@ fn episode(env: &mut Env, seed: u64, max_steps: u32) -> Result<Episode> {
 /// command, each `seconds` long (at most the episode limit), print what they measured, and
 /// check that none falls or ends early.
 fn walk(n: u64, seconds: f64) -> Result<Vec<Episode>> {
-    let model = RobotModel::default();
+    let (episodes, max_steps) = walk_model(&RobotModel::default(), n, seconds)?;
+    for e in &episodes {
+        assert!(
+            !e.fell,
+            "seed {} fell after {} steps: {e:?}",
+            e.seed, e.steps
+        );
+        assert_eq!(e.steps, max_steps, "seed {} ended early", e.seed);
+    }
+    Ok(episodes)
+}
+
+/// Run and report `n` episodes of `model`; return them with the steps each should last.
+fn walk_model(model: &RobotModel, n: u64, seconds: f64) -> Result<(Vec<Episode>, u32)> {
     let opts = EnvOptions::default();
     assert!(opts.joint_noise > 0.0, "the initial joint noise is on");
-    let mut env = Env::new(&model, opts)?;
+    let mut env = Env::new(model, opts)?;
     let cmd_vx = model.config.task.commands.vx;
     assert!(cmd_vx[0] > 0.0, "the default command walks forward");
     let limit = model.config.task.max_episode_steps;
@@ -138,15 +153,7 @@ fn walk(n: u64, seconds: f64) -> Result<Vec<Episode>> {
         }
     }
     report(&episodes);
-    for e in &episodes {
-        assert!(
-            !e.fell,
-            "seed {} fell after {} steps: {e:?}",
-            e.seed, e.steps
-        );
-        assert_eq!(e.steps, max_steps, "seed {} ended early", e.seed);
-    }
-    Ok(episodes)
+    Ok((episodes, max_steps))
 }
 
 /// The rest of the bar: mean forward speed at least 0.1 m/s along the commanded direction,
@@ -259,5 +266,9 @@ fn baseline_walks_sixty_four_episodes() -> Result<()> {
         PAPER_STANDING[1]
     );
     check_speed_and_heading(&episodes);
+    println!("the open-loop trot (task.commands.heading_stiffness = 0), reported only:");
+    let mut cfg = model.config.clone();
+    cfg.task.commands.heading_stiffness = 0.0;
+    walk_model(&RobotModel::new(cfg), 64, 20.0)?;
     Ok(())
 }
