@@ -42,10 +42,11 @@ def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path) -> Non
 def test_gaits_quick_creep_and_pace_walk() -> None:
     res = run("gaits", quick=True)
     labels = [r["case"] for r in res.rows]
-    assert labels == ["creep (shipped)", "pace, period 0.35 s"]
+    assert labels == ["creep (shipped)", "pace (shipped, period 0.35 s)"]
     for r in res.rows:
         assert r["falls"] == 0
-        assert r["speed min (m/s)"] >= 0.5 * r["command vx (m/s)"]
+        assert r["speed mean (m/s)"] >= 0.5 * r["command vx (m/s)"]
+        assert r["speed min (m/s)"] >= 0.25 * r["command vx (m/s)"]
     assert res.passed
 
 

@@ -369,14 +369,15 @@ impl Command {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PatternConfig {
-    /// Cycle period (s): one swing plus one stance of each leg. Default 1.0 for trot and pace,
-    /// 2.0 for creep (a 0.5 s swing in all three, Fig. 12a).
+    /// Cycle period (s): one swing plus one stance of each leg. Default 0.5 trot, 0.35 pace,
+    /// 2.0 creep (Fig. 12a's 0.5 s swing kept by the creep only; the trot and the pace are
+    /// shortened by measurement in physics, docs/gait.md).
     pub period: f64,
-    /// Largest |vx| accepted (m/s). Default 0.15 trot/pace, 0.05 creep.
+    /// Largest |vx| accepted (m/s). Default 0.2 trot, 0.15 pace, 0.05 creep.
     pub max_vx: f64,
-    /// Largest |vy| accepted (m/s). Default 0.075 trot/pace, 0.025 creep.
+    /// Largest |vy| accepted (m/s). Default 0.1 trot, 0.075 pace, 0.025 creep.
     pub max_vy: f64,
-    /// Largest |yaw_rate| accepted (rad/s). Default 0.4 trot/pace, 0.13 creep.
+    /// Largest |yaw_rate| accepted (rad/s). Default 0.5 trot, 0.4 pace, 0.13 creep.
     pub max_yaw_rate: f64,
 }
 

@@ -639,9 +639,9 @@ fn the_corner_steps_fit_max_step() {
         let s = g.step_vectors(p, &cmd).unwrap();
         let longest = s.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
         assert!(longest <= g.max_step(), "{p}: {longest}");
-        // The pace and creep limits are set by max_step; the trot's short swing is bound by
-        // the servo speed first (peak_joint_speeds_at_the_corners_...).
-        if p != Pattern::Trot {
+        // The creep's limits are set by max_step; the trot's and the pace's short swings are
+        // bound by the servo speed first (peak_joint_speeds_at_the_corners_...).
+        if p == Pattern::Creep {
             assert!(longest > 0.9 * g.max_step(), "{p}: {longest}");
         }
     }
