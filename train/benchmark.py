@@ -188,11 +188,13 @@ def physics_dt_key() -> str | None:
 
 def validation_config(seconds: float) -> dict[str, Any]:
     """Config overrides for the validation test: the mujoco_reference command and fall
-    criterion, no latency, every randomization item off, episodes long enough."""
+    criterion, the heading hold off (both engines replay the same open-loop trot targets), no
+    latency, every randomization item off, episodes long enough."""
     return {
         "task.commands.vx": [mjr.TROT_VX, mjr.TROT_VX],
         "task.commands.vy": [0.0, 0.0],
         "task.commands.yaw_rate": [0.0, 0.0],
+        "task.commands.heading_stiffness": 0.0,
         "task.termination.min_height": mjr.FALL_HEIGHT,
         "task.termination.max_tilt": mjr.FALL_TILT,
         "task.randomization.friction": [1.0, 1.0],
