@@ -237,3 +237,14 @@ def test_mujoco_control_rate_test_settles_and_checks_its_argument() -> None:
     assert settled["stand_height_change_m"] < 0.1 * spawn["stand_height_change_m"]
     with pytest.raises(ValueError, match=r"^settle: expected"):
         mjr.validate_control_rate(0.004, settle=math.nan)
+
+
+def test_mujoco_holds_the_body_pose_feet() -> None:
+    """The cross-check docs/scenarios.md cites: the body-pose scenario's targets in MuJoCo keep
+    every foot centre within 2 mm, and within 1 mm in the z, pitch and roll cases (where irondog's
+    rapier contacts slide)."""
+    slip = mjr.body_pose_slip(0.005)
+    assert len(slip) == 12
+    assert max(slip.values()) < 2e-3, slip
+    for label in ("-z", "+z", "+pitch", "-pitch", "+roll", "-roll"):
+        assert slip[label] < 1e-3, (label, slip[label])

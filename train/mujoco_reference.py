@@ -423,6 +423,57 @@ def steps_per_second(dt: float, seconds: float = 2.0, **model_kw: float) -> floa
     return step_timing(dt, seconds, **model_kw)["sim_s_per_wall_s"]
 
 
+def body_pose_slip(dt: float, friction: float = 1.0) -> dict[str, float]:
+    """The body-pose scenario's joint targets (``irondog.scenarios.body_pose``: the same cases,
+    ramps and holds, body IK on the stand pattern's feet) replayed in MuJoCo at physics step
+    ``dt``: after a 0.5 s landing in the Table 5 pose and the scenario's settle, each case's
+    largest horizontal foot-centre travel (m) from its start, by case label. A cross-check of
+    irondog's contact model: the same robot, gains and commands in another engine."""
+    from irondog.scenarios import body_pose, smoothstep
+
+    robot = irondog.make_robot()
+    model = build_model(dt, friction=friction)
+    data = mujoco.MjData(model)
+    initial_state(model, data)
+    feet_ids = _foot_body_ids(model)
+    table5 = irondog.kinematics.standing_feet(robot)
+    stance = irondog.gait.foot_targets(0.0, "stand", robot=robot)
+    substeps = round(CONTROL_DT / dt)
+
+    def step(pose: FloatArray, feet: FloatArray) -> None:
+        q = irondog.kinematics.body_ik(pose, feet, robot=robot)
+        data.ctrl[:] = _ctrl_order(model, np.asarray(q, dtype=np.float64))
+        for _ in range(substeps):
+            mujoco.mj_step(model, data)
+
+    zero = np.zeros(6)
+    for _ in range(round(0.5 / CONTROL_DT)):
+        step(zero, table5)
+    for k in range(body_pose.SETTLE_RAMP):
+        step(zero, table5 + smoothstep((k + 1) / body_pose.SETTLE_RAMP) * (stance - table5))
+    for _ in range(body_pose.SETTLE_HOLD):
+        step(zero, stance)
+    out: dict[str, float] = {}
+    ramp, hold = body_pose.RAMP, body_pose.HOLD
+    for _, label, index, amp in body_pose.CASES:
+        ref = data.xpos[feet_ids, :2].copy()
+        target = np.zeros(6)
+        target[index] = amp
+        poses = (
+            [target * smoothstep((k + 1) / ramp) for k in range(ramp)]
+            + [target] * hold
+            + [target * (1.0 - smoothstep((k + 1) / ramp)) for k in range(ramp)]
+            + [zero] * hold
+        )
+        peak = 0.0
+        for pose in poses:
+            step(pose, stance)
+            travel = np.linalg.norm(data.xpos[feet_ids, :2] - ref, axis=1)
+            peak = max(peak, float(np.max(travel)))
+        out[label] = peak
+    return out
+
+
 def _fmt_row(r: dict[str, Any]) -> str:
     trot = f"fell at {r['trot_fall_time_s']:.2f} s" if r["trot_fell"] else "ok"
     return (
@@ -455,7 +506,19 @@ def main(argv: list[str] | None = None) -> int:
         "--kp", type=float, default=SERVO_KP, help="servo kp (N·m/rad); default irondog's"
     )
     parser.add_argument("--kd", type=float, default=SERVO_KD, help="servo kd (N·m·s/rad)")
+    parser.add_argument(
+        "--body-pose",
+        action="store_true",
+        help="instead: replay the body-pose scenario's targets at dt = 1, 2 and 5 ms and print "
+        "each case's largest foot-centre travel (mm)",
+    )
     args = parser.parse_args(argv)
+    if args.body_pose:
+        for dt in (0.001, 0.002, 0.005):
+            slip = body_pose_slip(dt)
+            cells = ", ".join(f"{k} {1e3 * v:.2f}" for k, v in slip.items())
+            print(f"dt {dt * 1e3:g} ms: {cells}; worst {1e3 * max(slip.values()):.2f} mm")
+        return 0
 
     ladder: tuple[float, ...] = args.ladder or ((0.002, 0.005) if args.quick else DEFAULT_LADDER)
     min_wall = 0.2 if args.quick else 2.0
