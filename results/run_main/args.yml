@@ -8,12 +8,12 @@ config_override: []
 hyperparam: []
 env_id: irondog/Trot-v0
 hyperparams: /work/main/train/hyperparams/ppo.yml
-run_dir: runs/main-final
+run_dir: runs/main-anchor
 resume: null
 checkpoint_freq: 100000
 num_threads: 1
 torch_threads: 1
 progress_bar: true
 tensorboard: true
-json: out/main/train.json
+json: out/main-anchor/train.json
 verbose: 0

@@ -9,7 +9,12 @@
 //! every physics step, so contacts see the platform's velocity). On a slope the robot starts
 //! aligned with it (the trunk pitched nose-up by the slope angle, every foot just touching);
 //! on rough ground it is raised so that no standing foot starts below it. A foot is in contact
-//! when a narrow-phase contact point of its sphere is within [`CONTACT_TOLERANCE`]. Link mass scales (inertias
+//! when a narrow-phase contact point of its sphere is within [`CONTACT_TOLERANCE`]. rapier's
+//! friction is velocity-level and keeps no anchor, so a standing foot's small velocity errors
+//! add up into creep (2–3 mm over the body-pose cases); each touching foot therefore gets an
+//! anchor on the ground, and its friction constraint is asked for the tangential velocity that
+//! brings it back over it ([`WorldParams::foot_anchor`], [`FOOT_ANCHOR_GAIN`]), within the
+//! Coulomb limit: a foot at the limit slides and its anchor follows. Link mass scales (inertias
 //! scale with them), a trunk payload (a point mass at the trunk centre) and per-servo
 //! stall-torque scales are [`WorldParams`] fields, fixed when the world is built; a push
 //! ([`RobotWorld::apply_push`]) adds to the floating root's generalized velocity. Before and
@@ -26,7 +31,8 @@
 //!
 //! # Formulations and dt, by measurement
 //! See [`Formulation`]; `tests/ladder.rs` (standing) and `tests/trot_replay.rs` (the open-loop
-//! trot) measure them. On rapier 0.36.1, 1 solver iteration, kp = 100 N·m/rad, kd = 0.5
+//! trot) measure them (before the anchored foot friction). On rapier 0.36.1, 1 solver
+//! iteration, kp = 100 N·m/rad, kd = 0.5
 //! N·m·s/rad, an armature of 2·10⁻³ kg·m² per servo; "stands" is 5 s after a 0.5 s landing
 //! (release, on a loaded 2-core machine, so ±10%):
 //!
@@ -112,6 +118,14 @@ use crate::error::{Error, Result};
 use crate::servo::{ServoBank, ServoParams};
 use crate::terrain::{Heightfield, slope_height, tilt_at};
 
+/// The default gain β of the anchored foot friction ([`WorldParams::foot_anchor`]): the share
+/// of a stance foot's offset from its anchor that its friction constraint is asked to undo per
+/// physics step. Measured with the body-pose scenario (`python -m irondog.scenarios body_pose`):
+/// without anchors the feet creep and slide 2.2–3.2 mm in the z and pitch cases; with β = 0.2
+/// or 0.5 every foot stays within 1.28 / 1.20 mm, what MuJoCo gives the same robot and commands
+/// (`python train/mujoco_reference.py --body-pose`: 1.20 mm).
+pub const FOOT_ANCHOR_GAIN: f64 = 0.5;
+
 /// A foot touches the ground when a contact point of its sphere is closer than this (m).
 pub const CONTACT_TOLERANCE: f64 = 1.0e-3;
 
@@ -188,6 +202,12 @@ pub struct WorldParams {
     pub joint_offset: [f64; 12],
     /// How the servo law is integrated. Default [`ServoIntegration::Explicit`].
     pub servo_integration: ServoIntegration,
+    /// Anchored foot friction: `Some(β)` gives each touching foot an anchor on the ground and
+    /// asks rapier's friction constraint for the tangential velocity −β·d/dt that brings the
+    /// foot's contact point back over it (d its offset from the anchor), so that friction's
+    /// velocity errors do not add up into creep; a foot whose friction is at the Coulomb limit
+    /// slides and its anchor follows it. `None`: rapier's friction alone (it holds no anchor).
+    pub foot_anchor: Option<f64>,
 }
 
 /// How the servo law τ = kp·e − kd·ṡ is integrated over a physics step (see the module doc).
@@ -231,6 +251,7 @@ impl WorldParams {
             ground: Ground::Flat,
             joint_offset: [0.0; 12],
             servo_integration: ServoIntegration::Explicit,
+            foot_anchor: Some(FOOT_ANCHOR_GAIN),
         }
     }
 
@@ -389,6 +410,12 @@ pub struct RobotWorld {
     /// [`ServoIntegration`]); fixed when the world is built.
     implicit_legs: [bool; 4],
     feet: [ColliderHandle; 4],
+    /// Per foot, while it touches: the material point of its sphere that touched down (in the
+    /// tibia's frame) and where on the ground it touched (in the ground body's frame, which the
+    /// tilt platform carries); both reset when the foot slides at the Coulomb limit.
+    anchors: [Option<(Vector, Vector)>; 4],
+    /// The anchored friction's hooks: the tangential velocity each foot asks for this step.
+    hooks: FootHooks,
     servos: ServoBank,
     /// Joint angles and speeds of the last physics step (rad, rad/s).
     q: [f64; 12],
@@ -402,6 +429,34 @@ pub struct RobotWorld {
     /// Extra joint torques added every step (tests: external loads).
     external_torque: [f64; 12],
     steps: u64,
+}
+
+/// The physics hooks of the anchored foot friction: each foot's solver contacts get the
+/// tangential velocity (foot relative to the ground, world frame) of [`FootHooks::target`].
+#[derive(Debug, Clone)]
+struct FootHooks {
+    feet: [ColliderHandle; 4],
+    target: [Vector; 4],
+}
+
+impl PhysicsHooks for FootHooks {
+    fn modify_solver_contacts(&self, context: &mut ContactModificationContext) {
+        let (leg, sign) = match self.feet.iter().position(|h| *h == context.collider1) {
+            Some(i) => (i, 1.0),
+            None => match self.feet.iter().position(|h| *h == context.collider2) {
+                Some(i) => (i, -1.0),
+                None => return,
+            },
+        };
+        // rapier's tangent velocity is the second collider's surface velocity relative to the
+        // first's; the target is the foot's relative to the ground.
+        let v = self.target[leg] * -sign;
+        if let Some(m) = context.rigid_mut() {
+            for c in m.solver_contacts.iter_mut() {
+                c.tangent_velocity = v;
+            }
+        }
+    }
 }
 
 fn v3(v: nalgebra::Vector3<f64>) -> Vector {
@@ -676,14 +731,14 @@ impl RobotWorld {
                 tibia,
                 &mut bodies,
             );
-            feet_h.push(colliders.insert_with_parent(
-                shape(
-                    ColliderBuilder::ball(r_foot as f32),
-                    Vector::new(0.0, 0.0, -l3 as f32),
-                ),
-                tibia,
-                &mut bodies,
-            ));
+            let mut foot = shape(
+                ColliderBuilder::ball(r_foot as f32),
+                Vector::new(0.0, 0.0, -l3 as f32),
+            );
+            if params.foot_anchor.is_some() {
+                foot.set_active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS);
+            }
+            feet_h.push(colliders.insert_with_parent(foot, tibia, &mut bodies));
 
             // Joints.
             let limits = [0, 1, 2].map(|j| model.joint_limits(leg, j));
@@ -833,6 +888,11 @@ impl RobotWorld {
             armature,
             implicit_legs,
             feet,
+            anchors: [None; 4],
+            hooks: FootHooks {
+                feet,
+                target: [Vector::ZERO; 4],
+            },
             q: [0.0; 12],
             qd: [0.0; 12],
             servo_angle: [0.0; 12],
@@ -1109,12 +1169,16 @@ impl RobotWorld {
         }
         self.joint_torque = tau;
         for (_, b) in self.bodies.iter_mut() {
+            b.reset_forces(false);
             b.reset_torques(false);
         }
         for (j, t) in self.joints.iter().zip(tau.iter()) {
             let axis_w = *self.bodies[j.parent].rotation() * j.axis * (*t as f32);
             self.bodies[j.child].add_torque(axis_w, false);
             self.bodies[j.parent].add_torque(-axis_w, false);
+        }
+        if let Some(beta) = self.params.foot_anchor {
+            self.update_foot_anchors(beta as f32);
         }
         if let Ground::Tilt(cfg) = &self.params.ground {
             let t_next = (self.steps + 1) as f64 * self.params.dt;
@@ -1133,7 +1197,7 @@ impl RobotWorld {
             &mut self.multibody_joints,
             &mut self.soft_bodies,
             &mut self.ccd,
-            &(),
+            &self.hooks,
             &(),
         );
         self.steps += 1;
@@ -1144,6 +1208,66 @@ impl RobotWorld {
             });
         }
         self.check_state()
+    }
+
+    /// The anchored foot friction of [`WorldParams::foot_anchor`]: for each foot touching the
+    /// ground after the last step, d is the tangential offset of the sphere's material point
+    /// that touched down from the ground point where it did, and its friction constraint is
+    /// asked for the tangential velocity −β·d/dt. A rolling sphere's material point stays at
+    /// its ground point (to r·(θ − sin θ) ≈ r·θ³/6 after rolling θ), so rolling is left free;
+    /// the offset is measured on positions because rapier's position correction moves bodies
+    /// without leaving it in their velocities. A foot whose friction impulse reached μ times its
+    /// normal impulse is sliding: its anchor moves with it.
+    fn update_foot_anchors(&mut self, beta: f32) {
+        let dt = self.params.dt as f32;
+        let mu = self.params.friction as f32;
+        let r = self.model.config.legs.foot_radius as f32;
+        let tol = CONTACT_TOLERANCE as f32;
+        let ground = *self.bodies[self.ground].position();
+        for leg in 0..4 {
+            let h = self.feet[leg];
+            let mut normal_impulse = 0.0f32;
+            let mut tangent_impulse = 0.0f32;
+            let mut normal = Vector::ZERO;
+            for pair in self.narrow_phase.contact_pairs_with(h) {
+                for m in pair.manifolds() {
+                    let n = if m.data.normal.z < 0.0 {
+                        -m.data.normal
+                    } else {
+                        m.data.normal
+                    };
+                    for p in m.points.iter().filter(|p| p.dist <= tol) {
+                        let ni = p.data.impulse.abs();
+                        normal_impulse += ni;
+                        tangent_impulse += p.data.tangent_impulse.norm();
+                        normal += n * ni;
+                    }
+                }
+            }
+            self.hooks.target[leg] = Vector::ZERO;
+            let Some(parent) = self.colliders[h].parent() else {
+                continue;
+            };
+            if normal_impulse <= 0.0 || normal.length() <= 0.0 {
+                self.anchors[leg] = None;
+                continue;
+            }
+            let n = normal.normalize();
+            let pc = self.colliders[h].translation() - n * r;
+            let tibia = *self.bodies[parent].position();
+            let fresh = (
+                tibia.inverse_transform_point(pc),
+                ground.inverse_transform_point(pc),
+            );
+            if tangent_impulse >= 0.98 * mu * normal_impulse {
+                self.anchors[leg] = Some(fresh);
+                continue;
+            }
+            let (material, at) = *self.anchors[leg].get_or_insert(fresh);
+            let mut d = tibia.transform_point(material) - ground.transform_point(at);
+            d -= n * d.dot(n);
+            self.hooks.target[leg] = -d * (beta / dt);
+        }
     }
 
     /// Add a horizontal velocity kick (m/s, world frame) to the trunk: to the floating root's

@@ -4,7 +4,7 @@ mod common;
 
 use irondog_core::RobotModel;
 use irondog_sim::world::ServoIntegration;
-use irondog_sim::{Result, RobotWorld, WorldParams};
+use irondog_sim::{Ground, Result, RobotWorld, WorldParams};
 
 #[test]
 fn stands_five_seconds() -> Result<()> {
@@ -74,5 +74,81 @@ fn built_with_feet_touching() -> Result<()> {
             );
         }
     }
+    Ok(())
+}
+
+/// The horizontal travel (m) of each foot centre over `seconds` of holding the start pose,
+/// after a 0.5 s landing.
+fn foot_travel(model: &RobotModel, p: WorldParams, seconds: f64) -> Result<[f64; 4]> {
+    let mut w = RobotWorld::new(model, p)?;
+    let hold = w.servo_angles();
+    let control_dt = w.params().control_dt;
+    let steps = |s: f64| (s / control_dt).round() as usize;
+    for _ in 0..steps(0.5) {
+        w.command_servos(&hold)?;
+        w.step_control()?;
+    }
+    let start = w.foot_positions();
+    for _ in 0..steps(seconds) {
+        w.command_servos(&hold)?;
+        w.step_control()?;
+    }
+    let end = w.foot_positions();
+    Ok(std::array::from_fn(|i| {
+        (end[i][0] - start[i][0]).hypot(end[i][1] - start[i][1])
+    }))
+}
+
+/// The anchored foot friction (the default) holds standing feet where they landed (rapier's
+/// friction alone, printed beside it, lets them creep).
+#[test]
+fn anchored_feet_do_not_creep() -> Result<()> {
+    let model = RobotModel::default();
+    let p = WorldParams::new(&model);
+    assert!(p.foot_anchor.is_some(), "anchored by default");
+    let anchored = foot_travel(&model, p.clone(), 10.0)?;
+    let free = foot_travel(
+        &model,
+        WorldParams {
+            foot_anchor: None,
+            ..p
+        },
+        10.0,
+    )?;
+    let mm = |v: [f64; 4]| v.map(|d| d * 1e3);
+    println!(
+        "foot travel over 10 s (mm): anchored {:?}, rapier's friction alone {:?}",
+        mm(anchored),
+        mm(free)
+    );
+    // Under 2 µm/s: what is left is the legs settling (the foot centres roll with the tibias).
+    let worst = anchored.iter().copied().fold(0.0, f64::max);
+    assert!(worst < 0.02e-3, "anchored feet creep {:.4} mm", worst * 1e3);
+    Ok(())
+}
+
+/// The anchors never hold beyond the Coulomb limit: on a 5° slope (tan 5° = 0.087) with a
+/// friction coefficient of 0.05 the standing robot slides downhill.
+#[test]
+fn anchored_feet_slide_beyond_the_friction_limit() -> Result<()> {
+    let model = RobotModel::default();
+    let mut terrain = model.config.task.terrain.clone();
+    terrain.slope_angle = 5f64.to_radians();
+    let travel = |friction: f64| {
+        foot_travel(
+            &model,
+            WorldParams {
+                friction,
+                ground: Ground::Slope(terrain.clone()),
+                ..WorldParams::new(&model)
+            },
+            2.0,
+        )
+    };
+    let slippery = travel(0.05)?;
+    let grippy = travel(1.0)?;
+    println!("foot travel over 2 s on a 5° slope (m): μ 0.05 {slippery:?}, μ 1 {grippy:?}");
+    assert!(slippery.iter().all(|d| *d > 0.05), "{slippery:?}");
+    assert!(grippy.iter().all(|d| *d < 1e-3), "{grippy:?}");
     Ok(())
 }
