@@ -324,7 +324,22 @@ class BareRunner:
             self.sim.reset_subset(idx, seeds)
 
 
-class ApiRunner:
+class _CyclingRunner:
+    """Steps ``self.env`` with the pre-generated action batches in turn."""
+
+    env: Any
+    actions: Sequence[npt.NDArray[np.float32]]
+    k: int
+
+    def step(self) -> None:
+        self.env.step(self.actions[self.k % len(self.actions)])
+        self.k += 1
+
+    def close(self) -> None:
+        self.env.close()
+
+
+class ApiRunner(_CyclingRunner):
     """The vector env (:data:`API_PATH`) with the same actions; it resets finished envs
     itself."""
 
@@ -345,15 +360,8 @@ class ApiRunner:
         self.actions = actions
         self.k = 0
 
-    def step(self) -> None:
-        self.env.step(self.actions[self.k % len(self.actions)])
-        self.k += 1
 
-    def close(self) -> None:
-        self.env.close()
-
-
-class Sb3Runner:
+class Sb3Runner(_CyclingRunner):
     """The SB3 adapter (:data:`SB3_PATH`) with the same actions; it resets finished envs
     itself and builds SB3's per-env info dicts."""
 
@@ -368,13 +376,6 @@ class Sb3Runner:
         self.env.reset()
         self.actions = actions
         self.k = 0
-
-    def step(self) -> None:
-        self.env.step(self.actions[self.k % len(self.actions)])
-        self.k += 1
-
-    def close(self) -> None:
-        self.env.close()
 
 
 class MujocoRunner:
@@ -523,8 +524,8 @@ def api_decomposition(args: Args) -> list[dict[str, Any]]:
         api = ApiRunner(n, 1, args.seed, random_actions(n, args.seed))
         env = api.env.unwrapped
         rate(api.step, args.warmup_s)
-        timed = TimedSim(env.sim)  # type: ignore[attr-defined]
-        env.sim = timed  # type: ignore[attr-defined]
+        timed = TimedSim(env.sim)
+        env.sim = timed
         calls = 0
         start = time.perf_counter()
         while (elapsed := time.perf_counter() - start) < args.window_s * args.repeats:

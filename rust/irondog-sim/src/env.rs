@@ -191,10 +191,6 @@ impl Env {
         let world = RobotWorld::new(&self.model, p)?;
         self.x0 = world.trunk_position()[0];
         self.targets = world.joint_positions();
-        self.yaw0 = {
-            let [w, x, y, z] = world.trunk_quaternion();
-            yaw(&UnitQuaternion::new_normalize(Quaternion::new(w, x, y, z)))
-        };
         self.prev_linvel = v3(world.trunk_linvel());
         self.world = Some(world);
         self.rng = rng;
@@ -207,6 +203,7 @@ impl Env {
         self.unstable = false;
         self.corrupt_next = false;
         let state = self.state()?;
+        self.yaw0 = roll_pitch_yaw(&state.trunk_rotation)[2];
         let mut obs = [0.0f32; OBS_SIZE];
         self.observe(&state, &Vector3::zeros(), &mut obs)?;
         self.obs = obs;
@@ -262,15 +259,15 @@ impl Env {
         self.yaw0 + self.sampled.yaw_rate * self.time()
     }
 
-    /// The next step's command from the trunk's yaw: the sampled yaw rate plus
+    /// The next step's command from the trunk's orientation: the sampled yaw rate plus
     /// k·(target heading − yaw), the error wrapped to [−π, π), within the gait's
     /// `max_yaw_rate`. With k = 0 it is the sampled command.
-    fn heading_command(&self, trunk_yaw: f64) -> Command {
+    fn heading_command(&self, trunk: &UnitQuaternion<f64>) -> Command {
         let k = self.cfg.commands.heading_stiffness;
         if k == 0.0 {
             return self.sampled;
         }
-        let error = wrap_angle(self.target_heading() - trunk_yaw);
+        let error = wrap_angle(self.target_heading() - roll_pitch_yaw(trunk)[2]);
         let limit = self.gait.limits(self.opts.pattern).max_yaw_rate;
         Command {
             yaw_rate: (self.sampled.yaw_rate + k * error).clamp(-limit, limit),
@@ -490,7 +487,7 @@ impl Env {
             self.standing_height,
         );
         self.prev_action = a;
-        self.command = self.heading_command(yaw(&state.trunk_rotation));
+        self.command = self.heading_command(&state.trunk_rotation);
         let mut obs = [0.0f32; OBS_SIZE];
         self.observe(&state, &accel, &mut obs)?;
         if obs.iter().any(|v| !v.is_finite()) || terms.iter().any(|v| !v.is_finite()) {
@@ -524,12 +521,6 @@ impl Env {
             clamped,
         })
     }
-}
-
-/// The yaw (rad) of a rotation: its heading about the world z, in (−π, π].
-fn yaw(r: &UnitQuaternion<f64>) -> f64 {
-    let q = r.quaternion();
-    (2.0 * (q.w * q.k + q.i * q.j)).atan2(1.0 - 2.0 * (q.j * q.j + q.k * q.k))
 }
 
 /// An angle wrapped to [−π, π).

@@ -1169,7 +1169,6 @@ impl RobotWorld {
         }
         self.joint_torque = tau;
         for (_, b) in self.bodies.iter_mut() {
-            b.reset_forces(false);
             b.reset_torques(false);
         }
         for (j, t) in self.joints.iter().zip(tau.iter()) {
@@ -1255,15 +1254,17 @@ impl RobotWorld {
             let n = normal.normalize();
             let pc = self.colliders[h].translation() - n * r;
             let tibia = *self.bodies[parent].position();
-            let fresh = (
-                tibia.inverse_transform_point(pc),
-                ground.inverse_transform_point(pc),
-            );
+            let fresh = || {
+                (
+                    tibia.inverse_transform_point(pc),
+                    ground.inverse_transform_point(pc),
+                )
+            };
             if tangent_impulse >= 0.98 * mu * normal_impulse {
-                self.anchors[leg] = Some(fresh);
+                self.anchors[leg] = Some(fresh());
                 continue;
             }
-            let (material, at) = *self.anchors[leg].get_or_insert(fresh);
+            let (material, at) = *self.anchors[leg].get_or_insert_with(fresh);
             let mut d = tibia.transform_point(material) - ground.transform_point(at);
             d -= n * d.dot(n);
             self.hooks.target[leg] = -d * (beta / dt);
