@@ -176,3 +176,80 @@ def test_read_servo_csv_rejects_another_file(tmp_path: Path) -> None:
     path.write_text("a,b\n1,2\n", encoding="ascii")
     with pytest.raises(irondog.ArgumentError, match="header"):
         hw.read_servo_csv(path)
+
+
+SIDE = np.repeat([-1.0, 1.0, -1.0, 1.0], 3)
+ENC = slice(8, 20)  # the observation's servo_angle field (asserted below)
+
+
+def _posed_sim(steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """Noise-free encoder readings (the observation's ``servo_angle``) and the true joint angles
+    of 8 robots after ``steps`` control steps of seeded random residual joint actions (0 steps:
+    the Table 5 standing pose, no joint noise)."""
+    names = [f[0] for f in irondog.OBS_LAYOUT]
+    sizes = [f[1] for f in irondog.OBS_LAYOUT]
+    at = names.index("servo_angle")
+    assert (sum(sizes[:at]), sizes[at]) == (ENC.start, ENC.stop - ENC.start)
+    robot = irondog.make_robot({"task.sensors.encoder_noise": 0.0})
+    sim = irondog._native.BatchSim(robot, 8, action_mode="residual_joint", joint_noise=0.0)
+    obs = sim.reset(3)
+    rng = np.random.default_rng(4)
+    for _ in range(steps):
+        obs = sim.step(rng.uniform(-0.6, 0.6, (8, 12)).astype(np.float32))[0]
+    return np.asarray(obs[:, ENC], dtype=np.float64), np.asarray(sim.joint_positions(), np.float64)
+
+
+def test_encoder_convention_of_the_simulation() -> None:
+    # docs/kinematics.md: encoder = the joint angle for the coxa and femur (no mirroring), the
+    # six-bar arm angle servo_from_knee(s·q_femur, q_knee) for the tibia servo.
+    enc, q = _posed_sim(25)
+    assert np.array_equal(enc[:, 0::3], q[:, 0::3]) and np.array_equal(enc[:, 1::3], q[:, 1::3])
+    lo, hi = LIMITS[2]
+    knee = np.clip(q[:, 2::3], lo, hi)
+    tibia = sixbar.servo_from_knee(SIDE[1::3] * q[:, 1::3], knee)
+    assert np.allclose(enc[:, 2::3], tibia, atol=1e-5, rtol=0.0)
+    assert np.array_equal(hw.ENCODER_SIGN, np.where(np.arange(12) % 3 == 2, 1.0, SIDE))
+
+
+def test_sim_encoders_and_hardware_servo_angles_agree() -> None:
+    enc, q = _posed_sim(25)
+    assert np.ptp(q, axis=0).min() > 1e-3  # the 8 robots are in different, asymmetric poses
+    from_joints, _ = hw.servo_angles(q)
+    from_encoders = hw.servo_angles_from_encoders(enc)
+    assert np.allclose(from_encoders, from_joints, atol=1e-5, rtol=0.0)
+    # The right legs' coxa and femur are where the two conventions differ (by the sign).
+    right = SIDE < 0
+    assert np.allclose(
+        from_encoders[:, right & (np.arange(12) % 3 < 2)], -enc[:, right & (np.arange(12) % 3 < 2)]
+    )
+    # Encoders -> pulses is the joint targets -> pulses of the same pose, to the 1 µs rounding.
+    pulses = hw.pulses_from_servo_angles(from_encoders).pulses_us
+    assert np.abs(pulses - hw.to_servo_commands(q).pulses_us).max() <= 1
+    # And back: the pulses read as encoder angles, within the half-µs resolution.
+    back = hw.encoders_from_servo_angles(hw.servo_angles_from_pulses(pulses))
+    assert np.abs(back - enc).max() <= 0.5 / US_PER_RAD + 1e-5
+
+
+def test_standing_encoders_are_mirrored_and_pulses_equal() -> None:
+    enc, q = _posed_sim(0)
+    assert np.allclose(q, STAND, atol=1e-6)
+    # Encoders: femur -45° on the right legs, +45° on the left; tibia servo the same on all.
+    assert np.allclose(enc[0, 1::3], SIDE[1::3] * np.pi / 4, atol=1e-6)
+    assert np.allclose(enc[0, 2::3], float(sixbar.servo_from_knee(np.pi / 4, np.pi / 2)))
+    # Pulses: the same on every leg (mirror-image servos), from either side of the conversion.
+    pulses = hw.pulses_from_servo_angles(hw.servo_angles_from_encoders(enc)).pulses_us
+    assert np.array_equal(pulses, np.tile(hw.to_servo_commands(STAND).pulses_us, (8, 1)))
+    assert np.all(pulses[:, 0:3] == pulses[:, 3:6])
+
+
+def test_encoder_conversions_reject_bad_input() -> None:
+    with pytest.raises(irondog.ArgumentError, match=r"encoders: expected shape \(\.\.\., 12\)"):
+        hw.servo_angles_from_encoders(np.zeros(11))
+    bad = np.zeros((2, 12))
+    bad[1, 4] = np.inf
+    with pytest.raises(irondog.ArgumentError, match=r"angles\[1, 4\]: expected a finite"):
+        hw.encoders_from_servo_angles(bad)
+    with pytest.raises(irondog.ArgumentError, match=r"pulses_us\[1, 4\]"):
+        hw.servo_angles_from_pulses(bad)
+    x = np.random.default_rng(5).uniform(-3.0, 3.0, (4, 12))
+    assert np.array_equal(hw.encoders_from_servo_angles(hw.servo_angles_from_encoders(x)), x)

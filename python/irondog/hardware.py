@@ -4,9 +4,12 @@ Joint targets ``q`` (..., 12) in ``JOINT_NAMES`` order (rad, the Table 5 convent
 servo angles — the coxa and femur servos drive their joints directly, the tibia servo drives the
 knee through the Watt six-bar, inverted with :func:`irondog.sixbar.servo_from_knee` — and then
 pulse widths (µs) through each servo's calibration (offset, direction, limits) from
-``configs/servo_calibration.toml``. Every angle uses the leg-local ("left-equivalent") convention
-of ``docs/sixbar.md``: for a leg of side s (+1 left, −1 right) the coxa servo turns s·q_coxa, the
-femur servo s·q_femur and the tibia servo ``servo_from_knee(s·q_femur, q_tibia)``.
+``configs/servo_calibration.toml``. The three angle conventions (joint angles, the simulated
+encoder angles of the observation's ``servo_angle`` field, and the servo angles here) are defined
+in ``docs/kinematics.md`` ("Joint, encoder and servo angles"): a servo angle is the mirror-image
+("left-equivalent") angle, so for a leg of side s (+1 left, −1 right) the coxa servo turns
+s·q_coxa, the femur servo s·q_femur and the tibia servo ``servo_from_knee(s·q_femur, q_tibia)``;
+an encoder angle differs from it by :data:`ENCODER_SIGN` (s on the right legs' coxa and femur).
 
 Nothing out of range passes silently: a knee outside the six-bar's working range is clamped to
 it, and a pulse outside the servo's [min_us, max_us] is clamped to that; both are flagged in the
@@ -40,6 +43,10 @@ DEFAULT_CALIBRATION_PATH = Path(__file__).parent / "configs" / "servo_calibratio
 JOINT_NAMES: tuple[str, ...] = tuple(_native.JOINT_NAMES)
 _SIDE = np.repeat([-1.0, 1.0, -1.0, 1.0], 3)
 """Side s per joint: +1 for the left legs (FL, BL), -1 for the right legs (FR, BR)."""
+ENCODER_SIGN: FloatArray = np.where(np.arange(12) % 3 == 2, 1.0, _SIDE)
+"""Per servo (``JOINT_NAMES`` order), servo angle = ``ENCODER_SIGN`` × encoder angle: the leg's
+side s for the coxa and femur servos, +1 for the tibia servos (docs/kinematics.md). Its own
+inverse."""
 _SERVO_KEYS = ("model", "travel", "pulse_min_us", "pulse_max_us", "center_us")
 _JOINT_KEYS = ("offset", "direction", "min_us", "max_us")
 
@@ -199,7 +206,9 @@ def servo_angles(
     joint_targets: npt.ArrayLike, robot: Robot | None = None
 ) -> tuple[FloatArray, BoolArray]:
     """Servo angles (rad), (..., 12), for joint targets (..., 12), and the mask of knees that
-    were outside the six-bar's working range (clamped to it before the inversion)."""
+    were outside the six-bar's working range (clamped to it before the inversion). The servo
+    angles are the mirror-image ones of docs/kinematics.md; :func:`encoders_from_servo_angles`
+    gives the observation's encoder convention."""
     q, _ = _joint_targets(joint_targets)
     rob = robot or default_robot()
     lo, hi = _native.knee_range(rob)
@@ -216,6 +225,56 @@ def servo_angles(
     return out, knee_clamped
 
 
+def _angle_array(a: npt.ArrayLike, name: str) -> FloatArray:
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim == 0 or arr.shape[-1] != 12:
+        raise ArgumentError(f"{name}: expected shape (..., 12), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+        raise ArgumentError(f"{name}{list(bad)}: expected a finite number, got {arr[bad]}")
+    return arr
+
+
+def servo_angles_from_encoders(encoders: npt.ArrayLike) -> FloatArray:
+    """The servo angles (rad), (..., 12), of encoder angles (..., 12): the observation's
+    ``servo_angle`` field as the simulation reports it (the joint angle for the coxa and femur,
+    the six-bar arm angle for the tibia). Multiplies by :data:`ENCODER_SIGN`."""
+    return _angle_array(encoders, "encoders") * ENCODER_SIGN
+
+
+def encoders_from_servo_angles(angles: npt.ArrayLike) -> FloatArray:
+    """The encoder angles (rad), (..., 12), in the observation's ``servo_angle`` convention, of
+    servo angles (..., 12): the inverse of :func:`servo_angles_from_encoders`."""
+    return _angle_array(angles, "angles") * ENCODER_SIGN
+
+
+def pulses_from_servo_angles(
+    angles: npt.ArrayLike, calibration: Calibration | None = None
+) -> ServoCommand:
+    """The pulse widths (µs) for servo angles (..., 12) (rad), each clamped to its servo's
+    [min_us, max_us] and flagged when it was (``knee_clamped`` is all False here)."""
+    a = _angle_array(angles, "angles")
+    cal = calibration or load_calibration()
+    raw = cal.center_us + cal.direction * (a - cal.offset) * cal.us_per_rad
+    pulses = np.clip(np.rint(raw), np.ceil(cal.min_us), np.floor(cal.max_us))
+    pulse_clamped = (raw < cal.min_us) | (raw > cal.max_us)
+    return ServoCommand(
+        pulses_us=pulses.astype(np.int32),
+        angles=servo_angles_from_pulses(pulses, cal),
+        knee_clamped=np.zeros(a.shape, dtype=np.bool_),
+        pulse_clamped=pulse_clamped,
+    )
+
+
+def servo_angles_from_pulses(
+    pulses_us: npt.ArrayLike, calibration: Calibration | None = None
+) -> FloatArray:
+    """The servo angles (rad), (..., 12), that pulse widths (..., 12) (µs) encode."""
+    p = _angle_array(pulses_us, "pulses_us")
+    cal = calibration or load_calibration()
+    return np.asarray(cal.offset + cal.direction * (p - cal.center_us) / cal.us_per_rad)
+
+
 def to_servo_commands(
     joint_targets: npt.ArrayLike,
     calibration: Calibration | None = None,
@@ -223,17 +282,13 @@ def to_servo_commands(
 ) -> ServoCommand:
     """The pulse widths (µs) for joint targets (..., 12) in ``JOINT_NAMES`` order (rad), with
     every clamp reported (see :class:`ServoCommand`)."""
-    cal = calibration or load_calibration()
     angles, knee_clamped = servo_angles(joint_targets, robot)
-    raw = cal.center_us + cal.direction * (angles - cal.offset) * cal.us_per_rad
-    pulses = np.clip(np.rint(raw), np.ceil(cal.min_us), np.floor(cal.max_us))
-    pulse_clamped = (raw < cal.min_us) | (raw > cal.max_us)
-    sent = cal.offset + cal.direction * (pulses - cal.center_us) / cal.us_per_rad
+    cmd = pulses_from_servo_angles(angles, calibration)
     return ServoCommand(
-        pulses_us=pulses.astype(np.int32),
-        angles=sent,
+        pulses_us=cmd.pulses_us,
+        angles=cmd.angles,
         knee_clamped=knee_clamped,
-        pulse_clamped=pulse_clamped,
+        pulse_clamped=cmd.pulse_clamped,
     )
 
 
@@ -244,11 +299,7 @@ def joints_from_pulses(
 ) -> FloatArray:
     """The joint angles (..., 12) (rad) that pulse widths (..., 12) (µs) put the robot in: the
     inverse of :func:`to_servo_commands` up to its 1 µs rounding."""
-    cal = calibration or load_calibration()
-    p = np.asarray(pulses_us, dtype=np.float64)
-    if p.ndim == 0 or p.shape[-1] != 12 or not np.all(np.isfinite(p)):
-        raise ArgumentError(f"pulses_us: expected a finite array of shape (..., 12), got {p.shape}")
-    angles = cal.offset + cal.direction * (p - cal.center_us) / cal.us_per_rad
+    angles = servo_angles_from_pulses(pulses_us, calibration)
     q = angles * _SIDE
     femur = angles[..., 1::3]
     servo = angles[..., 2::3]
@@ -316,12 +367,17 @@ def read_servo_csv(path: str | os.PathLike[str]) -> tuple[IntArray, IntArray, In
 __all__ = [
     "CSV_COLUMNS",
     "DEFAULT_CALIBRATION_PATH",
+    "ENCODER_SIGN",
     "Calibration",
     "ServoCommand",
+    "encoders_from_servo_angles",
     "export_servo_csv",
     "joints_from_pulses",
     "load_calibration",
+    "pulses_from_servo_angles",
     "read_servo_csv",
     "servo_angles",
+    "servo_angles_from_encoders",
+    "servo_angles_from_pulses",
     "to_servo_commands",
 ]

@@ -1390,7 +1390,9 @@ impl RobotWorld {
         self.qd
     }
 
-    /// Servo shaft angles (rad) at the start of the last physics step.
+    /// Servo shaft angles (rad) at the start of the last physics step, in the encoder
+    /// convention of docs/kinematics.md: the joint angle for the coxa and femur servos (not
+    /// mirrored on the right legs), the six-bar arm angle for the tibia servos.
     pub fn servo_angles(&self) -> [f64; 12] {
         self.servo_angle
     }
