@@ -1,30 +1,75 @@
-"""Helpers shared by train/train.py and train/evaluate.py: the hyperparameter file, the scenario
-(env kwargs with config overrides), run folders and JSON output."""
+"""Helpers shared by train/train.py and train/evaluate.py: YAML that reads ``1e-4`` as a number,
+the hyperparameter file, the scenario (env kwargs and the robot config they make) and JSON output.
+
+The scenario's time limit has one source of truth, the config key ``task.max_episode_steps``: an
+``env_kwargs`` ``max_episode_steps`` or a ``--max-episode-steps`` flag sets that key (and must
+agree with it where both are given), and the value the scripts use is read back from the robot
+the config makes, so a partial TOML's or the shipped config's limit is honoured too.
+"""
 
 from __future__ import annotations
 
 import copy
 import json
 import math
+import re
+import tomllib
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import yaml
+from irondog.extras import extra_hint
+
+with extra_hint("train", "the train/ scripts"):
+    import yaml
+
+import irondog
+from irondog.envs import ACTION_MODES, GAITS, TERRAINS
+from irondog.robot import Robot, valid_config_keys
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_HYPERPARAMS = HERE / "hyperparams" / "ppo.yml"
 DEFAULT_ENV_ID = "irondog/Trot-v0"
 REPO = HERE.parent
 
-ENV_KWARG_NAMES = ("action_mode", "terrain", "max_episode_steps", "gait", "config", "num_threads")
-"""The keys an ``env_kwargs`` block may hold (those of ``irondog.sb3.IronDogVecEnv``)."""
+ENV_KWARG_NAMES = ("action_mode", "terrain", "max_episode_steps", "gait", "config")
+"""The keys an ``env_kwargs`` block (the scenario) may hold: those of
+``irondog.sb3.IronDogVecEnv`` but the thread count, which the scripts' ``--num-threads`` sets."""
+
+LIMIT_KEY = "task.max_episode_steps"
+"""The config key of the episode time limit (20 ms control steps)."""
+
+
+class Loader(yaml.SafeLoader):
+    """PyYAML's safe loader that also reads YAML 1.2 floats without a dot (``1e-4``,
+    ``-2E+3``) as numbers; PyYAML's YAML 1.1 rules read them as strings."""
+
+
+Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*(?:\.[0-9_]*)?|\.[0-9_]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
+
+
+def parse_yaml(text: str) -> Any:
+    """``text`` parsed by :class:`Loader`."""
+    return yaml.load(text, Loader=Loader)
+
+
+def read_yaml(path: Path) -> Any:
+    """Read a YAML file (with :class:`Loader`)."""
+    return parse_yaml(path.read_text(encoding="utf-8"))
+
+
+def write_yaml(path: Path, data: Any) -> None:
+    """Write ``data`` as block-style YAML."""
+    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
 
 
 def load_hyperparams(path: str | Path, env_id: str) -> dict[str, Any]:
     """The hyperparameter block of ``env_id`` in the YAML file ``path`` (a deep copy)."""
-    text = Path(path).read_text(encoding="utf-8")
-    table = yaml.safe_load(text)
+    table = read_yaml(Path(path))
     if not isinstance(table, dict) or env_id not in table:
         keys = sorted(table) if isinstance(table, dict) else []
         raise ValueError(f"env_id: expected one of {keys} (in {path}), got {env_id!r}")
@@ -35,15 +80,63 @@ def load_hyperparams(path: str | Path, env_id: str) -> dict[str, Any]:
 
 
 def parse_overrides(items: Sequence[str], arg: str = "config_override") -> dict[str, Any]:
-    """``["task.x=1.5", "task.y=[1, 2]"]`` as a dict; values are parsed as YAML scalars/lists.
-    ``arg`` names the option in the error for an item without ``=``."""
+    """``["task.x=1.5", "task.y=[1, 2]"]`` as a dict; values are parsed as YAML (``1e-4`` is a
+    number). ``arg`` names the option in the error for an item without ``=``."""
     out: dict[str, Any] = {}
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or not key.strip():
             raise ValueError(f"{arg}: expected KEY=VALUE, got {item!r}")
-        out[key.strip()] = yaml.safe_load(value)
+        try:
+            out[key.strip()] = parse_yaml(value)
+        except yaml.YAMLError as err:
+            raise ValueError(f"{arg}: expected a YAML value after '=', got {item!r}") from err
     return out
+
+
+def flatten_toml(path: str | Path) -> dict[str, Any]:
+    """A partial TOML config as the dict of dotted overrides it stands for."""
+    table = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    valid = set(valid_config_keys())
+    out: dict[str, Any] = {}
+
+    def walk(prefix: str, node: Mapping[str, Any]) -> None:
+        for key, value in node.items():
+            dotted = f"{prefix}{key}"
+            if isinstance(value, Mapping) and dotted not in valid:
+                walk(f"{dotted}.", value)
+            else:
+                out[dotted] = value
+
+    walk("", table)
+    return out
+
+
+def episode_limit(robot: Robot) -> int:
+    """The robot config's ``task.max_episode_steps``."""
+    return int(tomllib.loads(robot.config_toml())["task"]["max_episode_steps"])
+
+
+def _config_dict(config: Any, base_dir: Path | None) -> dict[str, Any]:
+    if config is None:
+        return {}
+    if isinstance(config, Mapping):
+        return dict(config)
+    if isinstance(config, str):
+        path = Path(config)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        if not path.is_file():
+            raise ValueError(f"env_kwargs.config: expected a dict or a TOML file, got {config!r}")
+        return flatten_toml(path)
+    raise ValueError(
+        f"env_kwargs.config: expected a dict or a TOML path, got {type(config).__name__}"
+    )
+
+
+def _choice(name: str, value: object, choices: tuple[str, ...]) -> None:
+    if value not in choices:
+        raise ValueError(f"{name}: expected one of {choices}, got {value!r}")
 
 
 def scenario_kwargs(
@@ -51,34 +144,67 @@ def scenario_kwargs(
     *,
     terrain: str | None = None,
     action_mode: str | None = None,
+    gait: str | None = None,
     max_episode_steps: int | None = None,
     overrides: Mapping[str, Any] | None = None,
+    base_dir: Path | None = None,
 ) -> dict[str, Any]:
-    """``base`` env kwargs with the given fields replaced and ``overrides`` merged into config."""
+    """The env kwargs of ``base`` (an ``env_kwargs`` block) with the given fields replaced and
+    ``overrides`` merged into its config; checked by building the robot (``ConfigError`` for a
+    bad key or value).
+
+    ``base["config"]`` may be a dict of dotted overrides or a partial TOML path (relative to
+    ``base_dir``), flattened into a dict. The result names its action mode, terrain and gait
+    (the envs' defaults where ``base`` is silent). Its ``config`` always holds
+    :data:`LIMIT_KEY` and its ``max_episode_steps`` equals it: from the flag, else the
+    overrides, else ``base``'s, else the config's own value.
+    """
     unknown = sorted(set(base) - set(ENV_KWARG_NAMES))
     if unknown:
         raise ValueError(f"env_kwargs: expected keys among {ENV_KWARG_NAMES}, got {unknown}")
     kw = copy.deepcopy(dict(base))
-    if terrain is not None:
-        kw["terrain"] = terrain
-    if action_mode is not None:
-        kw["action_mode"] = action_mode
+    config = _config_dict(kw.get("config"), base_dir)
+    limit = kw.get("max_episode_steps")
+    if limit is not None and LIMIT_KEY in config and config[LIMIT_KEY] != limit:
+        raise ValueError(
+            f"env_kwargs.max_episode_steps: expected the config's {LIMIT_KEY} "
+            f"{config[LIMIT_KEY]!r} when both are given, got {limit!r}"
+        )
+    if limit is not None:
+        config[LIMIT_KEY] = limit
+    extra = dict(overrides or {})
     if max_episode_steps is not None:
-        kw["max_episode_steps"] = max_episode_steps
-    config = dict(kw.get("config") or {})
-    config.update(overrides or {})
+        if LIMIT_KEY in extra and extra[LIMIT_KEY] != max_episode_steps:
+            raise ValueError(
+                f"max_episode_steps: expected the --config-override {LIMIT_KEY} "
+                f"{extra[LIMIT_KEY]!r} when both are given, got {max_episode_steps!r}"
+            )
+        extra[LIMIT_KEY] = max_episode_steps
+    config.update(extra)
+    for name, value, default, choices in (
+        ("action_mode", action_mode, "residual_foot", ACTION_MODES),
+        ("terrain", terrain, "flat", TERRAINS),
+        ("gait", gait, "trot", GAITS),
+    ):
+        kw[name] = value if value is not None else kw.get(name, default)
+        _choice(name, kw[name], choices)
+    steps = config.get(LIMIT_KEY)
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
+        raise ValueError(f"max_episode_steps: expected an integer ≥ 1, got {steps!r}")
+    config[LIMIT_KEY] = episode_limit(irondog.make_robot(config))
     kw["config"] = config
+    kw["max_episode_steps"] = config[LIMIT_KEY]
     return kw
 
 
-def write_yaml(path: Path, data: Any) -> None:
-    """Write ``data`` as block-style YAML."""
-    path.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-
-
-def read_yaml(path: Path) -> Any:
-    """Read a YAML file."""
-    return yaml.safe_load(path.read_text(encoding="utf-8"))
+def describe_scenario(kw: Mapping[str, Any]) -> str:
+    """One line per part of a scenario, for printing."""
+    head = ", ".join(
+        f"{k} {kw[k]}" for k in ("action_mode", "terrain", "gait", "max_episode_steps") if k in kw
+    )
+    config = kw.get("config") or {}
+    lines = [head] + [f"  {k} = {v}" for k, v in config.items() if k != LIMIT_KEY]
+    return "\n".join(lines)
 
 
 def finite_json(value: Any) -> Any:

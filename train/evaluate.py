@@ -1,14 +1,20 @@
 """Evaluate Iron Dog Mini policies on seeded episodes: the open-loop trot baseline (``trot``) or a
 trained run folder of train/train.py, alone or two side by side (``--compare``).
 
-The default scenario is the ``env_kwargs`` of train/hyperparams/ppo.yml, the one train.py trains
-on. Episode k uses seed ``seed + k``; all episodes of a policy run together in one native batch.
+The scenario is the one the policy was trained on: the saved ``env_kwargs`` (action mode,
+terrain, gait, time limit, config overrides) of the first run among ``--policy`` and
+``--compare``, or those of train/hyperparams/ppo.yml when both are ``trot``. Flags override it;
+the scenario used is printed and written to the JSON. Episode k uses seed ``seed + k``; all
+episodes of a policy run together in one native batch.
+
 Metrics per policy: forward speed, distance, falls per episode, velocity-tracking RMS errors,
 roll/pitch ranges, energy, cost of transport and return. ``--plots DIR`` draws roll and pitch vs
 time against the paper's real-robot range (Fig. 22), a foot's trajectory against the Bezier
 reference and, for a run, the learning curve. ``--video PATH`` renders the first policy's first
 episode (:class:`VideoRecorder`, ``irondog.render``) and ``--export-servo CSV`` writes its 50 Hz
-servo command stream (:class:`ServoLog`, ``irondog.hardware``).
+servo command stream (:class:`ServoLog`, ``irondog.hardware``). The optional dependencies these
+need are checked before the rollout, and ``--json`` is written as soon as the metrics are known
+(then again with the video and servo-export entries).
 
 Hooks: :func:`rollout` takes ``observers`` (see :class:`StepObserver`) that see every control
 step of the batch and the actions sent at it.
@@ -19,31 +25,38 @@ from __future__ import annotations
 import math
 import pickle
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Annotated, Any, Protocol
+from typing import TYPE_CHECKING, Annotated, Any, Protocol
 
 import numpy as np
 import numpy.typing as npt
-import tyro
-from common import (
-    DEFAULT_ENV_ID,
-    DEFAULT_HYPERPARAMS,
-    load_hyperparams,
-    parse_overrides,
-    read_yaml,
-    scenario_kwargs,
-    write_json,
-)
+
+from irondog.extras import extra_hint, require
+
+with extra_hint("train", "train/evaluate.py"):
+    import tyro
+    from common import (
+        DEFAULT_ENV_ID,
+        DEFAULT_HYPERPARAMS,
+        describe_scenario,
+        load_hyperparams,
+        parse_overrides,
+        read_yaml,
+        scenario_kwargs,
+        write_json,
+    )
 
 import irondog
 from irondog import _native
 from irondog.gait import foot_targets
 from irondog.hardware import export_servo_csv
 from irondog.kinematics import leg_fk
-from irondog.render import Renderer, write_video
 from irondog.robot import Robot
+
+if TYPE_CHECKING:
+    from irondog.render import Renderer
 
 GRAVITY = 9.81
 """Standard gravity (m/s²), for the cost of transport."""
@@ -570,18 +583,21 @@ class Args:
     seed: int = 1_000_000
     """Seed of the first episode (kept away from the training seeds)."""
     terrain: str | None = None
-    """Terrain: flat, rough, slope or tilt (default: ppo.yml's scenario)."""
+    """Terrain: flat, rough, slope or tilt (default: the scenario's)."""
     action_mode: str | None = None
-    """Action mode of the ``trot`` baseline (default: ppo.yml's); a run uses its own."""
+    """Action mode of the ``trot`` baseline (default: the scenario's); a run uses its own."""
+    gait: str | None = None
+    """Baseline gait: trot, pace, creep or stand (default: the scenario's)."""
     max_episode_steps: int | None = None
-    """Episode time limit in 20 ms steps (default: ppo.yml's)."""
+    """Episode time limit in 20 ms steps: sets the config's ``task.max_episode_steps``
+    (default: the scenario's)."""
     config_override: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """A config override KEY=VALUE (repeatable), merged over the scenario, e.g.
     ``task.randomization.push_rate=0.5``."""
     env_id: str = DEFAULT_ENV_ID
-    """The hyperparameter block whose env_kwargs is the scenario."""
+    """The hyperparameter block whose env_kwargs is the scenario when no run is evaluated."""
     hyperparams: Path = DEFAULT_HYPERPARAMS
-    """The hyperparameter YAML file."""
+    """The hyperparameter YAML file (the scenario when no run is evaluated)."""
     stochastic: bool = False
     """Sample a trained policy's actions instead of taking the mean."""
     num_threads: int = 1
@@ -589,9 +605,10 @@ class Args:
     json: Path | None = None
     """Write the metrics (and the scenario) as JSON to this path."""
     plots: Path | None = None
-    """Write PNG plots to this folder."""
+    """Write PNG plots to this folder (needs matplotlib: the ``plot`` extra)."""
     video: Path | None = None
-    """Render the first policy's first episode (seed ``seed``) to this .mp4 or .gif."""
+    """Render the first policy's first episode (seed ``seed``) to this .mp4 or .gif (needs the
+    ``render`` extra)."""
     video_every: int = 1
     """Keep every K-th control step's frame in ``--video`` (1: all, at 50 fps; the video plays
     at round(50 / K) fps, real time when K divides 50)."""
@@ -602,33 +619,79 @@ class Args:
     ``irondog.hardware`` CSV) to this path."""
 
 
-def main(args: Args) -> dict[str, Any]:
-    """Evaluate ``args.policy`` (and ``args.compare``); returns what ``--json`` writes."""
+def scenario(args: Args) -> tuple[dict[str, Any], str]:
+    """The env kwargs to evaluate on and where they come from: the first run's saved scenario
+    (``--policy``, else ``--compare``), else ppo.yml's; the flags override it."""
+    specs = [s for s in (args.policy, args.compare) if s is not None and s != "trot"]
+    if specs:
+        run = _run_files(Path(specs[0]))[2]
+        base = read_yaml(run / "config.yml")["env_kwargs"]
+        source, base_dir = str(run / "config.yml"), run
+    else:
+        base = load_hyperparams(args.hyperparams, args.env_id).get("env_kwargs", {}) or {}
+        source, base_dir = f"{args.hyperparams} ({args.env_id})", args.hyperparams.parent
+    kw = scenario_kwargs(
+        base,
+        terrain=args.terrain,
+        action_mode=args.action_mode,
+        gait=args.gait,
+        max_episode_steps=args.max_episode_steps,
+        overrides=parse_overrides(args.config_override),
+        base_dir=base_dir,
+    )
+    given = [
+        f"--{name.replace('_', '-')}"
+        for name in ("terrain", "action_mode", "gait", "max_episode_steps")
+        if getattr(args, name) is not None
+    ]
+    given += ["--config-override"] if args.config_override else []
+    if given:
+        source += f", with {' '.join(given)}"
+    return kw, source
+
+
+def _check_args(args: Args) -> None:
+    """Every check that needs no rollout: values, and the optional dependencies of the outputs
+    asked for (before any episode runs)."""
     if args.episodes < 1:
         raise ValueError(f"episodes: expected ≥ 1, got {args.episodes}")
     if args.video is not None and args.video.suffix.lower() not in (".mp4", ".gif"):
         raise ValueError(f"video: expected a .mp4 or .gif path, got {str(args.video)!r}")
     if args.video_every < 1:
         raise ValueError(f"video_every: expected ≥ 1, got {args.video_every}")
-    hp = load_hyperparams(args.hyperparams, args.env_id)
-    kw = scenario_kwargs(
-        hp.get("env_kwargs", {}),
-        terrain=args.terrain,
-        action_mode=args.action_mode,
-        max_episode_steps=args.max_episode_steps,
-        overrides=parse_overrides(args.config_override),
-    )
-    config = dict(kw["config"])
-    config["task.max_episode_steps"] = int(kw.get("max_episode_steps", 1000))
+    if min(args.video_size) < 1:
+        raise ValueError(f"video_size: expected a width and height ≥ 1, got {args.video_size}")
+    if any(s is not None and s != "trot" for s in (args.policy, args.compare)):
+        require("train", "train/evaluate.py (a trained policy)", "torch", "stable_baselines3")
+    if args.video is not None:
+        from irondog.render import check_writer
+
+        try:
+            check_writer(args.video)
+        except irondog.ArgumentError as err:
+            raise ValueError(f"video: {err}") from err
+    if args.plots is not None:
+        require("plot", "train/evaluate.py --plots", "matplotlib")
+
+
+def main(args: Args) -> dict[str, Any]:
+    """Evaluate ``args.policy`` (and ``args.compare``); returns what ``--json`` writes."""
+    _check_args(args)
+    kw, source = scenario(args)
+    config = kw["config"]
     robot = irondog.make_robot(config)
     specs = [args.policy] if args.compare is None else [args.policy, args.compare]
-    base_mode = str(kw.get("action_mode", "residual_foot"))
-    policies = [make_policy(s, base_mode, deterministic=not args.stochastic) for s in specs]
+    policies = [make_policy(s, kw["action_mode"], deterministic=not args.stochastic) for s in specs]
     if len(policies) == 2 and policies[0].name == policies[1].name:
         policies[1].name = f"{policies[1].name} (2)"
-    gait = str(kw.get("gait", "trot"))
+    print(f"scenario ({source}): {describe_scenario(kw)}")
+    for spec in specs[1:]:
+        if spec != "trot" and Path(spec) != Path(args.policy):
+            _note_other_scenario(spec, kw)
     video = None
     if args.video is not None:
+        from irondog.render import Renderer
+
         width, height = args.video_size
         video = VideoRecorder(Renderer(width, height, robot=robot), every=args.video_every)
     servo = None
@@ -641,8 +704,8 @@ def main(args: Args) -> dict[str, Any]:
             robot,
             episodes=args.episodes,
             seed=args.seed,
-            terrain=str(kw.get("terrain", "flat")),
-            gait=gait,
+            terrain=kw["terrain"],
+            gait=kw["gait"],
             num_threads=args.num_threads,
             observers=first if k == 0 else (),
         )
@@ -651,15 +714,21 @@ def main(args: Args) -> dict[str, Any]:
     results = {r.policy: summarize(r) for r in rollouts}
     print_table(results)
     out: dict[str, Any] = {
-        "scenario": {**kw, "config": config},
+        "scenario": kw,
+        "scenario_source": source,
         "episodes": args.episodes,
         "seed": args.seed,
         "policies": {
-            r.policy: {"spec": s, **results[r.policy]} for r, s in zip(rollouts, specs, strict=True)
+            r.policy: {"spec": s, "action_mode": p.action_mode, **results[r.policy]}
+            for r, s, p in zip(rollouts, specs, policies, strict=True)
         },
         "metric_docs": METRIC_DOCS,
     }
+    if args.json is not None:
+        write_json(args.json, out)
     if video is not None and args.video is not None:
+        from irondog.render import write_video
+
         fps = max(1, round(1.0 / (rollouts[0].record.dt * args.video_every)))
         args.video.parent.mkdir(parents=True, exist_ok=True)
         write_video(video.frames, args.video, fps=fps)
@@ -697,16 +766,31 @@ def main(args: Args) -> dict[str, Any]:
                     f"  {name}: {r['knee_clamped']} knee-range clamps, "
                     f"{r['pulse_clamped']} pulse-limit clamps"
                 )
+    if args.json is not None and ("video" in out or "servo_export" in out):
+        write_json(args.json, out)
     if args.plots is not None:
         args.plots.mkdir(parents=True, exist_ok=True)
         plot_roll_pitch(rollouts, args.plots / "roll_pitch.png")
         plot_foot(rollouts, args.plots / "foot_trajectory.png", robot)
         for s in specs:
             if s != "trot":
-                plot_learning_curve(Path(s), args.plots / f"learning_curve_{Path(s).name}.png")
-    if args.json is not None:
-        write_json(args.json, out)
+                run = _run_files(Path(s))[2]
+                plot_learning_curve(run, args.plots / f"learning_curve_{run.name}.png")
     return out
+
+
+def _note_other_scenario(spec: str, kw: Mapping[str, Any]) -> None:
+    """Print which parts of ``spec``'s own training scenario differ from ``kw``."""
+    run = _run_files(Path(spec))[2]
+    own = scenario_kwargs(read_yaml(run / "config.yml")["env_kwargs"], base_dir=run)
+    keys = [k for k in ("terrain", "gait", "max_episode_steps") if own[k] != kw[k]]
+    keys += [
+        k
+        for k in sorted(set(own["config"]) | set(kw["config"]))
+        if own["config"].get(k) != kw["config"].get(k)
+    ]
+    if keys:
+        print(f"note: {spec} was trained on another scenario (differs in {', '.join(keys)})")
 
 
 if __name__ == "__main__":

@@ -21,7 +21,11 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
-from PIL import Image, ImageDraw
+
+from irondog.extras import extra_hint
+
+with extra_hint("render", "irondog.render"):
+    from PIL import Image, ImageDraw
 
 from irondog._native import BatchSim, Robot
 from irondog.errors import ArgumentError
@@ -335,6 +339,25 @@ class Renderer:
                 draw.polygon(pts, fill=col, outline=(0, 0, 0))
 
 
+def check_writer(path: str | os.PathLike[str]) -> None:
+    """Check, before any rendering, that :func:`write_video` can write ``path``: its suffix is
+    ``.mp4`` or ``.gif`` and, for ``.mp4``, imageio-ffmpeg and its ffmpeg binary are installed.
+    Raises :class:`irondog.ArgumentError` or :class:`irondog.extras.MissingExtraError`."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".mp4", ".gif"):
+        raise ArgumentError(f"path: expected a .mp4 or .gif file name, got {str(path)!r}")
+    if suffix == ".mp4":
+        with extra_hint("render", "writing an .mp4"):
+            import imageio_ffmpeg  # type: ignore[import-untyped]
+        try:
+            imageio_ffmpeg.get_ffmpeg_exe()
+        except RuntimeError as err:
+            raise ArgumentError(
+                f"path: expected a writer for {str(path)!r}, got no ffmpeg binary ({err}); "
+                "reinstall imageio-ffmpeg or write a .gif"
+            ) from err
+
+
 def write_video(
     frames: Sequence[Frame] | Frame, path: str | os.PathLike[str], fps: int = 50
 ) -> Path:
@@ -369,7 +392,8 @@ def write_video(
             loop=0,
         )
         return out
-    import imageio_ffmpeg  # type: ignore[import-untyped]
+    with extra_hint("render", "writing an .mp4"):
+        import imageio_ffmpeg
 
     h, w = shape[0], shape[1]
     # H.264 with yuv420p needs even sizes: pad by one pixel where odd.
@@ -386,4 +410,4 @@ def write_video(
     return out
 
 
-__all__ = ["LinkSizes", "Renderer", "quat_to_matrix", "write_video"]
+__all__ = ["LinkSizes", "Renderer", "check_writer", "quat_to_matrix", "write_video"]
