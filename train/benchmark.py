@@ -81,16 +81,21 @@ from pathlib import Path
 from typing import Any
 
 import gymnasium
-import mujoco
-import mujoco_reference as mjr
 import numpy as np
 import numpy.typing as npt
-import tyro
 
 import irondog
 import irondog.envs
 from irondog import _native
-from irondog.sb3 import IronDogVecEnv
+from irondog.extras import extra_hint
+
+with extra_hint("bench", "train/benchmark.py"):
+    import mujoco
+    import mujoco_reference as mjr
+with extra_hint("train", "train/benchmark.py"):
+    import tyro
+
+    from irondog.sb3 import IronDogVecEnv
 
 SCHEMA = "irondog.benchmark/1"
 #: The vector API the throughput rows call "api".

@@ -52,11 +52,14 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-import mujoco
 import numpy as np
 import numpy.typing as npt
 
 import irondog
+from irondog.extras import extra_hint
+
+with extra_hint("bench", "train/mujoco_reference.py"):
+    import mujoco
 import irondog.gait
 import irondog.kinematics
 

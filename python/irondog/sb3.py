@@ -24,13 +24,16 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 import irondog
 from irondog import _native
 from irondog.envs import ACTION_MODES, TERRAINS
 from irondog.errors import ArgumentError
+from irondog.extras import extra_hint
 from irondog.robot import ConfigArg, Robot
+
+with extra_hint("train", "irondog.sb3"):
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 INFO_SCALARS = ("sim_unstable", "x_velocity", "distance", "roll", "pitch")
 """The per-step scalars put in every info dict, besides ``reward/<term>``."""
