@@ -3,7 +3,8 @@ names the extra to install when one of their modules is missing.
 
 ``pip install irondog`` brings numpy and gymnasium. The rest comes with an extra:
 ``pip install "irondog[train]"`` for stable-baselines3 and the train/ scripts, ``[render]`` for
-:mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py) and ``[plot]`` for matplotlib.
+:mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py), ``[plot]`` for matplotlib and ``[rllib]`` for Ray
+RLlib (:mod:`irondog.rllib`, train/train_rllib.py).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ EXTRA_MODULES: dict[str, dict[str, str]] = {
     "render": {"PIL": "pillow", "imageio": "imageio", "imageio_ffmpeg": "imageio-ffmpeg"},
     "bench": {"mujoco": "mujoco"},
     "plot": {"matplotlib": "matplotlib"},
+    "rllib": {"ray": "ray", "torch": "torch"},
 }
 """Per extra, its top-level import names and the distribution each comes from."""
 
