@@ -1,4 +1,4 @@
-"""The irondog benchmark (DESIGN.md, "Performance targets"): env steps/s through the vector API
+"""The irondog benchmark (docs/architecture.md): env steps/s through the vector API
 and the bare Rust batch, thread scaling, and the per-core comparison with MuJoCo stepping
 irondog's exported robot (``mujoco_reference.py``), at the same physics dt and at each engine's
 largest validated dt.

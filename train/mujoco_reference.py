@@ -3,7 +3,7 @@
 The model is ``irondog.urdf()`` imported with :class:`mujoco.MjSpec`, plus a free joint on the
 trunk, a ground plane and one position actuator per joint (``irondog.JOINT_NAMES``). It is the
 "floor contact only, position actuators with the same gains and torque limit" reference of
-DESIGN.md ("Performance targets"):
+docs/architecture.md ("Performance targets"):
 
 * **Actuators.** A MuJoCo position actuator with ``kp`` and ``kv = kd`` gives
   ``τ = clamp(kp·(q* − q) − kd·q̇, ±τmax)``: the servo PD with its damping *inside* the torque

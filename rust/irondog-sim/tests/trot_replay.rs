@@ -1,4 +1,4 @@
-//! The open-loop trot replay of the validated-dt test (DESIGN.md): the Bezier trot's joint
+//! The open-loop trot replay of the validated-dt test (docs/architecture.md): the Bezier trot's joint
 //! targets (no feedback), 5 s, must not fall. A measurement over formulations and dt; run with
 //! `cargo test --release -p irondog-sim --test trot_replay -- --ignored --nocapture`.
 
