@@ -156,3 +156,21 @@ def test_a_module_without_its_extra_says_which_to_install(
         hidden, "import gymnasium, irondog; gymnasium.make('irondog/Trot-v0').reset(seed=0)"
     )
     assert ok.returncode == 0, ok.stderr
+
+
+def test_evaluate_without_an_mp4_writer_stops_before_the_rollout(tmp_path: Path) -> None:
+    argv = ["train/evaluate.py", "--episodes", "1", "--video", str(tmp_path / "ep.mp4")]
+    argv += ["--json", str(tmp_path / "eval.json"), "--plots", str(tmp_path / "plots")]
+    folder, path = str(REPO / "train"), str(REPO / argv[0])
+    out = _hidden(["imageio_ffmpeg"], SCRIPT.format(argv=argv, folder=folder, path=path))
+    assert out.returncode != 0
+    assert "writing an .mp4 needs the module 'imageio_ffmpeg'" in out.stderr, out.stderr
+    assert 'pip install "irondog[render]"' in out.stderr
+    assert "irondog evaluation" not in out.stdout and "scenario" not in out.stdout
+    assert not (tmp_path / "eval.json").exists() and not (tmp_path / "plots").exists()
+    # A .gif needs no ffmpeg.
+    argv[4] = str(tmp_path / "ep.gif")
+    argv += ["--max-episode-steps", "3", "--video-size", "32", "24"]
+    out = _hidden(["imageio_ffmpeg"], SCRIPT.format(argv=argv, folder=folder, path=path))
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "ep.gif").is_file() and (tmp_path / "eval.json").is_file()

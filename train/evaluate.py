@@ -499,9 +499,10 @@ def plot_roll_pitch(rollouts: Sequence[Rollout], path: Path) -> None:
     plt.close(fig)
 
 
-def plot_foot(rollouts: Sequence[Rollout], path: Path, robot: Robot) -> None:
+def plot_foot(rollouts: Sequence[Rollout], path: Path, robot: Robot, gait: str = "trot") -> None:
     """Episode 0's foot trajectory of :data:`TRACE_LEG` in the trunk frame (x vs z, from
-    ``leg_fk`` on the measured joints, the last 2 s alive) against the Bezier reference."""
+    ``leg_fk`` on the measured joints, the last 2 s alive) against the Bezier reference of
+    ``gait`` at episode 0's first command."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -512,10 +513,13 @@ def plot_foot(rollouts: Sequence[Rollout], path: Path, robot: Robot) -> None:
     leg = irondog.LEG_NAMES.index(TRACE_LEG)
     fig, ax = plt.subplots(figsize=(6, 4.5))
     first = rollouts[0]
+    info = pattern_info(gait, robot)
+    # The batch's commands are float32: a command at the gait's limit reads a hair above it.
+    limits = [float(info[k]) for k in ("max_vx", "max_vy", "max_yaw_rate")]
     cmd = first.record.commands[0][0]
-    period = float(pattern_info("trot", robot)["period"])
-    t = np.linspace(0.0, period, 200)
-    ref = foot_targets(t, "trot", vx=float(cmd[0]), vy=float(cmd[1]), yaw_rate=float(cmd[2]))
+    vx, vy, wz = (float(np.clip(c, -m, m)) for c, m in zip(cmd, limits, strict=True))
+    t = np.linspace(0.0, float(info["period"]), 200)
+    ref = foot_targets(t, gait, vx=vx, vy=vy, yaw_rate=wz, robot=robot)
     ax.plot(ref[:, leg, 0], ref[:, leg, 2], "k--", lw=1.5, label="Bezier reference")
     for r in rollouts:
         rec = r.record
@@ -661,7 +665,10 @@ def _check_args(args: Args) -> None:
         raise ValueError(f"video_every: expected ≥ 1, got {args.video_every}")
     if min(args.video_size) < 1:
         raise ValueError(f"video_size: expected a width and height ≥ 1, got {args.video_size}")
-    if any(s is not None and s != "trot" for s in (args.policy, args.compare)):
+    runs = [Path(s) for s in (args.policy, args.compare) if s is not None and s != "trot"]
+    for run in runs:
+        _run_files(run)
+    if runs:
         require("train", "train/evaluate.py (a trained policy)", "torch", "stable_baselines3")
     if args.video is not None:
         from irondog.render import check_writer
@@ -771,7 +778,7 @@ def main(args: Args) -> dict[str, Any]:
     if args.plots is not None:
         args.plots.mkdir(parents=True, exist_ok=True)
         plot_roll_pitch(rollouts, args.plots / "roll_pitch.png")
-        plot_foot(rollouts, args.plots / "foot_trajectory.png", robot)
+        plot_foot(rollouts, args.plots / "foot_trajectory.png", robot, kw["gait"])
         for s in specs:
             if s != "trot":
                 run = _run_files(Path(s))[2]

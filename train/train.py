@@ -149,6 +149,17 @@ class Args:
     """SB3 verbosity (0 quiet, 1 prints the rollout and train tables)."""
 
 
+def episode_end(info: dict[str, Any]) -> str | None:
+    """How the episode of an SB3 step info ended: ``"unstable"`` (``info["sim_unstable"]``),
+    ``"time"`` (``TimeLimit.truncated``), ``"fall"`` (any other termination) or ``None`` (it
+    goes on)."""
+    if info.get("episode") is None:
+        return None
+    if info.get("sim_unstable", False):
+        return "unstable"
+    return "time" if info.get("TimeLimit.truncated", False) else "fall"
+
+
 def curve_logger(path: Path, start_wall: float, wall_offset: float) -> BaseCallback:
     """A callback appending one ``learning_curve.csv`` row per rollout (:data:`CURVE_FIELDS`);
     the wall time counts from ``start_wall`` plus ``wall_offset`` (a resumed run's earlier time).
@@ -169,12 +180,10 @@ def curve_logger(path: Path, start_wall: float, wall_offset: float) -> BaseCallb
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
-                if info.get("episode") is not None:
-                    self._episodes += 1
-                    if info.get("sim_unstable", False):
-                        self._unstable += 1
-                    elif not info.get("TimeLimit.truncated", False):
-                        self._falls += 1
+                end = episode_end(info)
+                self._episodes += end is not None
+                self._falls += end == "fall"
+                self._unstable += end == "unstable"
             return True
 
         def _on_rollout_end(self) -> None:
@@ -430,13 +439,13 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
 
 def main(args: Args) -> dict[str, Any]:
     """Train (or resume) one run; returns the summary also written to ``args.json``."""
+    p = plan(args)
     modules = ["torch", "stable_baselines3"]
     modules += ["tensorboard"] if args.tensorboard else []
     modules += ["tqdm", "rich"] if args.progress_bar else []
     require("train", "train/train.py", *modules)
     from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
 
-    p = plan(args)
     model, venv = _build(args, p)
     run_dir, hp = p.run_dir, p.hyperparams
     run_dir.mkdir(parents=True, exist_ok=True)

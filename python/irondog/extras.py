@@ -3,8 +3,8 @@ names the extra to install when one of their modules is missing.
 
 ``pip install irondog`` brings numpy and gymnasium. The rest comes with an extra:
 ``pip install "irondog[train]"`` for stable-baselines3 and the train/ scripts, ``[render]`` for
-:mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py), ``[plot]`` for matplotlib and ``[rllib]`` for Ray
-RLlib (:mod:`irondog.rllib`, train/train_rllib.py).
+:mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py), ``[plot]`` for matplotlib
+and ``[rllib]`` for Ray RLlib (:mod:`irondog.rllib`, train/train_rllib.py).
 """
 
 from __future__ import annotations
