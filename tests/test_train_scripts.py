@@ -63,13 +63,13 @@ def _finite(value: Any) -> bool:
     return False
 
 
-@pytest.mark.parametrize("script", ["train.py", "evaluate.py", "benchmark.py"])
+@pytest.mark.parametrize("script", ["train.py", "evaluate.py"])
 def test_help(script: str) -> None:
+    # benchmark.py's --help is tested in tests/test_benchmark.py.
     out = _run(script, "--help")
     assert out.returncode == 0, out.stderr
     assert "--json" in out.stdout
-    if script != "benchmark.py":
-        assert "--config-override" in out.stdout
+    assert "--config-override" in out.stdout
 
 
 @pytest.fixture(scope="module")
@@ -604,13 +604,10 @@ def test_train_rejects_bad_arguments_before_anything(
 
 def test_train_builds_the_model_before_the_run_folder(tmp_path: Path) -> None:
     # batch_size 1 passes the type checks but PPO refuses it: no half-made run folder.
-    run = tmp_path / "run"
-    out = _run(
-        "train.py", "--run-dir", str(run), "--hyperparam", "batch_size=1", "--no-progress-bar"
-    )
-    assert out.returncode != 0
-    assert "batch_size" in out.stderr
-    assert not run.exists()
+    args = train.Args(run_dir=tmp_path / "run", num_envs=2, hyperparam=("batch_size=1",))
+    with pytest.raises(AssertionError, match="batch_size"):
+        train.main(args)
+    assert not (tmp_path / "run").exists()
 
 
 def test_resume_refuses_flags_that_change_the_run(trained_run: Path) -> None:

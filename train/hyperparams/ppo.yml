@@ -1,5 +1,9 @@
 # PPO hyperparameters per env id (rl-baselines3-zoo layout), read by train/train.py; the
-# `env_kwargs` block is also the default scenario of train/evaluate.py.
+# `env_kwargs` block is the scenario (a run saves it in its config.yml, and train/evaluate.py
+# evaluates a run on that; this block is evaluate.py's scenario for the trot baseline alone).
+# Numbers may be written 3e-4 (read as numbers, YAML 1.2 style). `config` is a dict of dotted
+# overrides or a partial TOML path relative to this file; `max_episode_steps` sets its
+# task.max_episode_steps.
 #
 # The default scenario: velocity commands drawn per episode (vx 0.05-0.2 m/s, yaw rate
 # ±0.2 rad/s) on flat ground with ±10 % link masses and servo strength. The open-loop trot
