@@ -339,7 +339,12 @@ def _new_plan(args: Args) -> Plan:
 
 def _saved_args(run_dir: Path) -> dict[str, Any]:
     """The most recent ``args*.yml`` of a run (the first session's if never resumed)."""
-    files = sorted(run_dir.glob("args_resume*.yml"), key=lambda p: p.stat().st_mtime)
+
+    def steps(path: Path) -> int:
+        digits = path.stem.removeprefix("args_resume")
+        return int(digits) if digits.isdigit() else -1
+
+    files = sorted(run_dir.glob("args_resume*.yml"), key=steps)
     path = files[-1] if files else run_dir / "args.yml"
     saved = read_yaml(path) if path.is_file() else None
     return saved if isinstance(saved, dict) else {}
@@ -410,7 +415,8 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     env = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **p.env_kwargs)
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:
-        venv = VecNormalize(env, gamma=float(hp["gamma"]), **dict(hp.get("normalize") or {}))
+        gamma = float(hp.get("gamma", 0.99))  # PPO's default
+        venv = VecNormalize(env, gamma=gamma, **dict(hp.get("normalize") or {}))
         model = PPO(
             hp.get("policy", "MlpPolicy"),
             venv,
