@@ -174,3 +174,10 @@ def test_evaluate_without_an_mp4_writer_stops_before_the_rollout(tmp_path: Path)
     out = _hidden(["imageio_ffmpeg"], SCRIPT.format(argv=argv, folder=folder, path=path))
     assert out.returncode == 0, out.stderr
     assert (tmp_path / "ep.gif").is_file() and (tmp_path / "eval.json").is_file()
+
+
+def test_scenario_figures_without_matplotlib_name_the_plot_extra() -> None:
+    out = _hidden(["matplotlib"], "from irondog.scenarios import figure\nfigure(1)")
+    assert out.returncode != 0
+    assert "the scenarios' figures needs the module 'matplotlib'" in out.stderr, out.stderr
+    assert 'pip install "irondog[plot]"' in out.stderr

@@ -140,8 +140,11 @@ def smoothstep(u: float) -> float:
 
 def figure(nrows: int, ncols: int = 1, size: tuple[float, float] = (8.0, 6.0)) -> tuple[Any, Any]:
     """A matplotlib figure on the headless Agg canvas (no pyplot, no display)."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
+    from irondog.extras import extra_hint
+
+    with extra_hint("plot", "the scenarios' figures"):
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
 
     fig = Figure(figsize=size, layout="constrained")
     FigureCanvasAgg(fig)
