@@ -95,7 +95,8 @@ def soak(
         done = terminated | truncated
         if done.any():
             episodes += int(np.count_nonzero(done))
-            unstable += int(np.count_nonzero(info["final_info"]["sim_unstable"] & done))
+            # NEXT_STEP autoreset (the default): the ending step's info is the episode's last
+            unstable += int(np.count_nonzero(info["sim_unstable"] & done))
 
     # Warm-up: one full episode length of steps, so the first sample sees a steady state.
     for _ in range(50):

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import re
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -52,8 +53,10 @@ def assert_info_equal(a: dict[str, Any], b: dict[str, Any]) -> None:
 @pytest.mark.filterwarnings(INFINITE_BOX)
 def test_gymnasium_env_checker_passes() -> None:
     env = gym.make(irondog.ENV_ID)
-    check_env(env.unwrapped)
-    env.close()
+    base = env.unwrapped
+    check_env(base)
+    assert isinstance(base, TrotEnv)
+    base.close()
 
 
 def test_registration_has_both_entry_points_and_no_time_limit() -> None:
@@ -86,7 +89,30 @@ def test_make_vec_vector_entry_point_and_default_mode() -> None:
     obs, info = default.reset(seed=0)
     assert obs.shape == (2, 55) and info == {}
     default.step(np.zeros((2, 12), np.float32))
-    assert vec.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+    # Gymnasium's default, as SyncVectorEnv's; the enum or its value selects another
+    assert vec.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    assert TrotVectorEnv.metadata["autoreset_mode"] is AutoresetMode.NEXT_STEP
+    for mode in AutoresetMode:
+        for arg in (mode, mode.value):
+            made = gym.make_vec(
+                irondog.ENV_ID,
+                num_envs=2,
+                vectorization_mode="vector_entry_point",
+                num_threads=1,
+                autoreset_mode=arg,
+            )
+            assert made.metadata["autoreset_mode"] is mode
+            assert made.unwrapped.autoreset_mode is mode
+
+
+@pytest.mark.parametrize("bad", ["next_step", "NEXT_STEP", 1, None])
+def test_bad_autoreset_mode(bad: Any) -> None:
+    with pytest.raises(
+        irondog.ArgumentError,
+        match=r"^autoreset_mode: expected an AutoresetMode or one of "
+        r"\('NextStep', 'SameStep', 'Disabled'\), got ",
+    ):
+        TrotVectorEnv(2, num_threads=1, autoreset_mode=bad)
 
 
 def test_rust_limit_truncates_without_a_time_limit() -> None:
@@ -139,7 +165,9 @@ def test_vector_shapes_and_dtypes() -> None:
     for k in INFO_KEYS:
         assert info[k].shape == (3,), k
         assert info[f"_{k}"].dtype == np.bool_ and info[f"_{k}"].all()
-    assert info["sim_unstable"].dtype == np.bool_ and info["clamped_legs"].dtype == np.int32
+    # the dtypes SyncVectorEnv's _add_info gives TrotEnv's float, bool and int values
+    assert info["sim_unstable"].dtype == np.bool_ and info["clamped_legs"].dtype == np.int64
+    assert info["x_velocity"].dtype == info[REWARD_INFO_KEYS[0]].dtype == np.float64
     # the returned arrays are the caller's: the next step does not overwrite them
     before = obs.copy()
     vec.step(np.zeros((3, 12), np.float32))
@@ -214,12 +242,19 @@ def test_vector_reset_seeds_env_i_with_seed_plus_i() -> None:
         assert np.array_equal(obs[i], single)
 
 
+def masked_value(info: dict[str, Any], key: str, i: int) -> Any:
+    """Env i's value of ``info[key]``, or None when its mask leaves it out."""
+    return info[key][i] if f"_{key}" in info and info[f"_{key}"][i] else None
+
+
 def test_vector_env_i_equals_single_envs_across_autoresets() -> None:
     """Env i of a batch of 4 steps bitwise like a batch of one seeded s + i, and like a TrotEnv
     reset with s + i then reset() at each episode end, through several autoresets."""
     cfg = {"task.max_episode_steps": 4}
-    vec = TrotVectorEnv(4, config=cfg, num_threads=1)
-    ones = [TrotVectorEnv(1, config=cfg, num_threads=1) for _ in range(4)]
+    vec = TrotVectorEnv(4, config=cfg, num_threads=1, autoreset_mode="SameStep")
+    ones = [
+        TrotVectorEnv(1, config=cfg, num_threads=1, autoreset_mode="SameStep") for _ in range(4)
+    ]
     singles = [TrotEnv(config=cfg) for _ in range(4)]
     obs, _ = vec.reset(seed=50)
     for i in range(4):
@@ -234,7 +269,7 @@ def test_vector_env_i_equals_single_envs_across_autoresets() -> None:
             assert np.array_equal(obs[i], o1[0]) and reward[i] == r1[0]
             assert terminated[i] == te1[0] and truncated[i] == tr1[0]
             for k in INFO_KEYS:
-                assert info[k][i] == info1[k][0], k
+                assert masked_value(info, k, i) == masked_value(info1, k, 0), k
             os_, rs, tes, trs, infos = singles[i].step(a[i])
             assert reward[i] == rs and terminated[i] == tes and truncated[i] == trs
             if tes or trs:
@@ -261,7 +296,7 @@ def test_thread_count_does_not_change_the_rollout() -> None:
 
 # --- autoreset ------------------------------------------------------------------------------
 def test_same_step_autoreset_on_truncation() -> None:
-    vec = TrotVectorEnv(3, max_episode_steps=5, num_threads=1)
+    vec = TrotVectorEnv(3, max_episode_steps=5, num_threads=1, autoreset_mode="SameStep")
     twins = [TrotEnv(max_episode_steps=5) for _ in range(3)]
     vec.reset(seed=70)
     for i, t in enumerate(twins):
@@ -276,6 +311,8 @@ def test_same_step_autoreset_on_truncation() -> None:
     obs, _, terminated, truncated, info = vec.step(zeros)
     assert truncated.all() and not terminated.any()
     assert info["_final_obs"].all() and info["_final_info"].all()
+    # every env ended: the step keys, all masked out, are left out as SyncVectorEnv does
+    assert set(info) == {"final_obs", "_final_obs", "final_info", "_final_info"}
     assert info["final_obs"].dtype == object and info["final_obs"].shape == (3,)
     final_info = info["final_info"]
     for i, t in enumerate(twins):
@@ -284,7 +321,6 @@ def test_same_step_autoreset_on_truncation() -> None:
         assert np.array_equal(info["final_obs"][i], last)
         for k in INFO_KEYS:
             assert final_info[k][i] == last_info[k] and final_info[f"_{k}"][i], k
-            assert not info[f"_{k}"][i] and info[k][i] == 0, k
         assert np.array_equal(obs[i], t.reset()[0])
     # the new episodes run on: no flags at the next step
     _, _, terminated, truncated, info = vec.step(zeros)
@@ -293,7 +329,9 @@ def test_same_step_autoreset_on_truncation() -> None:
 
 def test_same_step_autoreset_on_termination() -> None:
     # a fall threshold above the standing height: every step ends in a fall
-    vec = TrotVectorEnv(2, config={"task.termination.min_height": 0.5}, num_threads=1)
+    vec = TrotVectorEnv(
+        2, config={"task.termination.min_height": 0.5}, num_threads=1, autoreset_mode="SameStep"
+    )
     vec.reset(seed=3)
     for _ in range(3):
         obs, reward, terminated, truncated, info = vec.step(np.zeros((2, 12), np.float32))
@@ -305,62 +343,172 @@ def test_same_step_autoreset_on_termination() -> None:
             assert not np.array_equal(obs[i], info["final_obs"][i])
 
 
-def sync_vector(num_envs: int, cfg: dict[str, Any]) -> gym.vector.VectorEnv[Any, Any, Any]:
+def test_next_step_autoreset_resets_at_the_following_step() -> None:
+    """The default mode: the step after an episode ends returns the new episode's first
+    observation, reward 0 and no flags, ignoring that env's action, and no step info for it."""
+    vec = TrotVectorEnv(3, max_episode_steps=5, num_threads=1)
+    twins = [TrotEnv(max_episode_steps=5) for _ in range(3)]
+    vec.reset(seed=70)
+    for i, t in enumerate(twins):
+        t.reset(seed=70 + i)
+    zeros = np.zeros((3, 12), np.float32)
+    for k in range(5):
+        obs, reward, terminated, truncated, info = vec.step(zeros)
+        for i, t in enumerate(twins):
+            o, r, te, tr, ti = t.step(zeros[0])
+            assert np.array_equal(obs[i], o) and reward[i] == r
+            assert terminated[i] == te and truncated[i] == tr
+            for key in INFO_KEYS:
+                assert info[key][i] == ti[key] and info[f"_{key}"][i], key
+        assert "final_obs" not in info and "final_info" not in info
+        assert truncated.all() == (k == 4) and not terminated.any()
+    obs, reward, terminated, truncated, info = vec.step(np.full((3, 12), 0.9, np.float32))
+    for i, t in enumerate(twins):
+        assert np.array_equal(obs[i], t.reset()[0])
+    assert not reward.any() and not terminated.any() and not truncated.any()
+    assert info == {}  # every env was reset: SyncVectorEnv adds no key at all
+    _, _, _, _, info = vec.step(zeros)
+    assert set(info) == {k for key in INFO_KEYS for k in (key, f"_{key}")}
+
+
+def test_disabled_autoreset_needs_the_caller_to_reset() -> None:
+    vec = TrotVectorEnv(2, max_episode_steps=3, num_threads=1, autoreset_mode="Disabled")
+    vec.reset(seed=1)
+    zeros = np.zeros((2, 12), np.float32)
+    for _ in range(3):
+        _, _, _, truncated, _ = vec.step(zeros)
+    assert truncated.all()
+    last = vec.sim.observations.copy()
+    with pytest.raises(
+        ValueError, match=r"^actions: expected a reset of the finished envs \[0, 1\]"
+    ):
+        vec.step(zeros)
+    assert np.array_equal(vec.sim.observations, last)
+    vec.reset(options={"reset_mask": np.array([True, False])})
+    with pytest.raises(ValueError, match=r"finished envs \[1\] first"):
+        vec.step(zeros)
+    vec.reset(options={"reset_mask": [False, True]})
+    _, _, terminated, truncated, info = vec.step(zeros)
+    assert not (terminated | truncated).any() and info["_x_velocity"].all()
+
+
+def sync_vector(num_envs: int, cfg: dict[str, Any], mode: AutoresetMode) -> Any:
     return gym.make_vec(
         irondog.ENV_ID,
         num_envs=num_envs,
         vectorization_mode="sync",
-        vector_kwargs={"autoreset_mode": AutoresetMode.SAME_STEP},
+        vector_kwargs={"autoreset_mode": mode},
         config=cfg,
     )
 
 
 def assert_like_sync(ours: Step, sync: Step) -> None:
-    """Our step equals SyncVectorEnv's: arrays bitwise, info key by key under its masks (a key
-    SyncVectorEnv leaves out is one whose mask is all False here)."""
+    """Our step is SyncVectorEnv's: arrays bitwise with their dtypes, and the info dict exactly
+    (the same keys at every level, the same masks, dtypes and values)."""
     for x, y in zip(ours[:4], sync[:4], strict=True):
-        assert np.array_equal(x, y)
-    compare_masked(ours[4], sync[4])
+        assert x.dtype == y.dtype and np.array_equal(x, y)
+    assert_info_like_sync(ours[4], sync[4])
 
 
-def compare_masked(ours: dict[str, Any], sync: dict[str, Any]) -> None:
-    for k in sync:
-        assert k in ours, k
-    for k, v in ours.items():
-        if k.startswith("_") or k == "final_info":
-            continue
-        mask = ours[f"_{k}"]
-        if k not in sync:
-            assert not mask.any(), k
-            continue
-        assert np.array_equal(mask, sync[f"_{k}"]), k
-        for i in np.flatnonzero(mask):
-            if k == "final_obs":
-                assert np.array_equal(v[i], sync[k][i])
-            else:
-                assert v[i] == sync[k][i], k
-    if "final_info" in sync:
-        compare_masked(ours["final_info"], sync["final_info"])
+def assert_info_like_sync(ours: dict[str, Any], sync: dict[str, Any]) -> None:
+    assert ours.keys() == sync.keys()
+    for k, v in sync.items():
+        if isinstance(v, dict):
+            assert_info_like_sync(ours[k], v)
+        elif k == "final_obs":
+            assert ours[k].dtype == object and ours[k].shape == v.shape
+            for x, y in zip(ours[k], v, strict=True):
+                assert (x is None and y is None) or np.array_equal(x, y)
+        else:
+            assert ours[k].dtype == v.dtype and np.array_equal(ours[k], v), k
 
 
-def test_matches_gymnasium_sync_vector_env_in_same_step_mode() -> None:
-    """Staggered episodes (a masked reset), truncations and autoresets: the native vector env
-    returns what Gymnasium's SyncVectorEnv over TrotEnvs returns in SAME_STEP mode."""
-    cfg = {"task.max_episode_steps": 4}
-    ours = TrotVectorEnv(3, config=cfg, num_threads=1)
-    sync = sync_vector(3, cfg)
+SYNC_CASES: dict[str, tuple[dict[str, Any], bool]] = {
+    # staggered episodes: a masked reset with a seed list at step 2
+    "staggered": ({"task.max_episode_steps": 4}, True),
+    # every env ends on the same steps
+    "together": ({"task.max_episode_steps": 4}, False),
+    # a fall threshold above the standing height: every step ends in a fall
+    "falls": ({"task.termination.min_height": 0.5}, False),
+}
+
+
+@pytest.mark.parametrize("mode", list(AutoresetMode))
+@pytest.mark.parametrize("case", list(SYNC_CASES))
+def test_matches_gymnasium_sync_vector_env(mode: AutoresetMode, case: str) -> None:
+    """In every autoreset mode, with truncations, falls, masked resets and seed lists, the native
+    vector env returns exactly what Gymnasium's SyncVectorEnv over TrotEnvs returns."""
+    cfg, masked = SYNC_CASES[case]
+    ours = TrotVectorEnv(3, config=cfg, num_threads=1, autoreset_mode=mode)
+    sync = sync_vector(3, cfg, mode)
     o1, i1 = ours.reset(seed=90)
     o2, i2 = sync.reset(seed=90)
     assert np.array_equal(o1, o2) and i1 == i2 == {}
     rng = np.random.default_rng(9)
-    for step in range(11):
-        if step == 2:
+    for step in range(9):
+        if masked and step == 2:
             mask = np.array([True, False, True])
-            o1, _ = ours.reset(options={"reset_mask": mask})
-            o2, _ = sync.reset(options={"reset_mask": mask.copy()})
-            assert np.array_equal(o1, o2)
+            o1, i1 = ours.reset(seed=[200, 201, None], options={"reset_mask": mask})
+            o2, i2 = sync.reset(seed=[200, 201, None], options={"reset_mask": mask.copy()})
+            assert np.array_equal(o1, o2) and i1 == i2 == {}
         a = actions(rng, 3)
-        assert_like_sync(ours.step(a), sync.step(a))
+        ours_step, sync_step = ours.step(a), sync.step(a)
+        assert_like_sync(ours_step, sync_step)
+        done = ours_step[2] | ours_step[3]
+        if mode is AutoresetMode.DISABLED and done.any():
+            o1, _ = ours.reset(options={"reset_mask": done.copy()})
+            o2, _ = sync.reset(options={"reset_mask": done.copy()})
+            assert np.array_equal(o1, o2)
+
+
+def double(obs: Any) -> Any:
+    return 2.0 * obs
+
+
+def with_vector_wrappers(env: gym.vector.VectorEnv[Any, Any, Any]) -> Any:
+    from gymnasium.wrappers import vector as wrappers
+
+    env = wrappers.RecordEpisodeStatistics(env)
+    env = wrappers.ClipAction(env)
+    env = wrappers.NormalizeObservation(env)
+    env = wrappers.TransformObservation(env, double, env.observation_space)
+    return wrappers.NormalizeReward(env)
+
+
+def test_gymnasium_vector_wrappers_work_as_on_sync_vector_env() -> None:
+    """RecordEpisodeStatistics, ClipAction, NormalizeObservation (which refuses SAME_STEP),
+    TransformObservation and NormalizeReward over the default make_vec give what they give over
+    SyncVectorEnv."""
+    cfg = {"task.max_episode_steps": 5}
+    ours = with_vector_wrappers(
+        gym.make_vec(
+            irondog.ENV_ID,
+            num_envs=3,
+            vectorization_mode="vector_entry_point",
+            config=cfg,
+            num_threads=1,
+        )
+    )
+    sync = with_vector_wrappers(gym.make_vec(irondog.ENV_ID, num_envs=3, config=cfg))
+    o1, _ = ours.reset(seed=4)
+    o2, _ = sync.reset(seed=4)
+    np.testing.assert_array_equal(o1, o2)
+    rng = np.random.default_rng(4)
+    episodes = 0
+    for _ in range(12):
+        a = rng.uniform(-3.0, 3.0, (3, 12)).astype(np.float32)  # ClipAction's work
+        s1, s2 = ours.step(a), sync.step(a)
+        for x, y in zip(s1[:4], s2[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        if "episode" in s2[4]:
+            episodes += int(s2[4]["_episode"].sum())
+            assert np.array_equal(s1[4]["_episode"], s2[4]["_episode"])
+            for key in ("r", "l"):
+                np.testing.assert_array_equal(s1[4]["episode"][key], s2[4]["episode"][key])
+    assert episodes == 6
+    stats = ours.env.env.env.env
+    assert isinstance(stats, gym.wrappers.vector.RecordEpisodeStatistics)
+    assert list(stats.length_queue) == [5] * 6
 
 
 # --- bad input ------------------------------------------------------------------------------
@@ -457,10 +605,143 @@ def test_bad_num_envs(num_envs: Any) -> None:
         TrotVectorEnv(num_envs)
 
 
-def test_max_episode_steps_conflicting_with_the_config_dict() -> None:
-    with pytest.raises(ValueError, match=r"^max_episode_steps: expected the same value as"):
-        TrotEnv(max_episode_steps=5, config={"task.max_episode_steps": 6})
-    assert TrotEnv(max_episode_steps=5, config={"task.max_episode_steps": 5}).max_episode_steps == 5
+def test_max_episode_steps_overrides_the_config_key(tmp_path: Any) -> None:
+    """One rule everywhere: the kwarg, when given, overrides `task.max_episode_steps` of a
+    config dict or TOML file; without it the config's key is the limit."""
+    path = tmp_path / "limit.toml"
+    path.write_text("[task]\nmax_episode_steps = 6\n", encoding="utf-8")
+    for config in ({"task.max_episode_steps": 6}, path):
+        assert TrotEnv(config=config).max_episode_steps == 6
+        assert TrotEnv(config=config, max_episode_steps=5).max_episode_steps == 5
+        assert TrotVectorEnv(2, config=config, num_threads=1).max_episode_steps == 6
+        vec = TrotVectorEnv(2, config=config, max_episode_steps=2, num_threads=1)
+        assert vec.max_episode_steps == 2
+        vec.reset(seed=0)
+        flags = [bool(vec.step(np.zeros((2, 12), np.float32))[3][0]) for _ in range(2)]
+        assert flags == [False, True]
+
+
+def test_spec_reports_the_env_limit() -> None:
+    """`gymnasium.make` records max_episode_steps=None (no TimeLimit); the env's spec reports
+    its own limit instead, so a TimeLimit rebuilt from it agrees with the env."""
+    env = gym.make(irondog.ENV_ID, config={"task.max_episode_steps": 7})
+    assert env.spec is not None and env.spec.max_episode_steps == 7
+    assert env.unwrapped.spec is not None and env.unwrapped.spec.max_episode_steps == 7
+    assert gym.make(irondog.ENV_ID).spec.max_episode_steps == 1000  # type: ignore[union-attr]
+    again = gym.make(env.spec)
+    assert again.unwrapped.max_episode_steps == 7  # type: ignore[attr-defined]
+    again.reset(seed=0)
+    flags = [again.step(np.zeros(12, np.float32))[3] for _ in range(7)]
+    assert flags == [False] * 6 + [True]
+    vec = gym.make_vec(
+        irondog.ENV_ID, num_envs=2, vectorization_mode="vector_entry_point", max_episode_steps=9
+    )
+    assert vec.spec is not None and vec.spec.max_episode_steps == 9
+    # Gymnasium's own max_episode_steps is a TimeLimit on top: it can only end episodes earlier.
+    short = gym.make(irondog.ENV_ID, max_episode_steps=3)
+    assert short.spec is not None and short.spec.max_episode_steps == 3
+    short.reset(seed=0)
+    assert [short.step(np.zeros(12, np.float32))[3] for _ in range(3)] == [False, False, True]
+
+
+def test_vector_reset_with_a_seed_list() -> None:
+    """`reset(seed=[...])`, one seed per env as Gymnasium's vector envs take it: env i is seeded
+    with seed[i]; a None entry continues env i's own seed stream (TrotEnv.reset())."""
+    vec = TrotVectorEnv(3, num_threads=1)
+    singles = [TrotEnv() for _ in range(3)]
+    obs, info = vec.reset(seed=[7, 100, 3])
+    assert info == {}
+    for i, s in enumerate([7, 100, 3]):
+        assert np.array_equal(obs[i], singles[i].reset(seed=s)[0])
+    obs, _ = vec.reset(seed=(None, 5, None))
+    assert np.array_equal(obs[0], singles[0].reset()[0])
+    assert np.array_equal(obs[1], singles[1].reset(seed=5)[0])
+    assert np.array_equal(obs[2], singles[2].reset()[0])
+    obs, _ = vec.reset(seed=np.array([1, 2, 3], dtype=np.uint64))
+    assert np.array_equal(obs, vec.reset(seed=1)[0])  # [1, 2, 3] is seed=1's s + i
+    # never reset before: the None entries are seeded from np_random, reproducibly
+    a, b = TrotVectorEnv(2, num_threads=1), TrotVectorEnv(2, num_threads=1)
+    a.reset(seed=11)
+    b.reset(seed=11)
+    assert np.array_equal(a.reset(seed=[None, 4])[0], b.reset(seed=[None, 4])[0])
+
+
+@pytest.mark.parametrize(
+    ("seed", "message"),
+    [
+        (
+            [1, 2],
+            r"^seed: expected None or an integer in \[0, 2\*\*64\), or a list of 3 .*"
+            r"got a list of 2$",
+        ),
+        ([1, -1, 2], r"^seed\[1\]: expected None or an integer in \[0, 2\*\*64\), got -1$"),
+        ([1, 2.5, 2], r"^seed\[1\]: expected None or an integer .*got 2.5$"),
+        ((1, 2, True), r"^seed\[2\]: expected None or an integer .*got True$"),
+        ("abc", r"^seed: expected None or an integer .*got 'abc'$"),
+    ],
+)
+def test_bad_seed_lists_change_nothing(seed: Any, message: str) -> None:
+    vec = TrotVectorEnv(3, num_threads=1)
+    vec.reset(seed=1)
+    vec.step(np.zeros((3, 12), np.float32))
+    before = vec.sim.observations.copy()
+    with pytest.raises(irondog.ArgumentError, match=message):
+        vec.reset(seed=seed)
+    assert np.array_equal(vec.sim.observations, before)
+
+
+def test_reset_mask_as_a_list() -> None:
+    a, b = TrotVectorEnv(3, num_threads=1), TrotVectorEnv(3, num_threads=1)
+    for v in (a, b):
+        v.reset(seed=2)
+        v.step(np.zeros((3, 12), np.float32))
+    oa, _ = a.reset(options={"reset_mask": [False, True, np.True_]})
+    ob, _ = b.reset(options={"reset_mask": np.array([False, True, True])})
+    assert np.array_equal(oa, ob)
+    for bad, message in [
+        (
+            [True, False],
+            r"^options\['reset_mask'\]: expected a bool array of shape \(3,\) or "
+            r"a list of 3 bools, got a list of 2$",
+        ),
+        ([True, 0, False], r"^options\['reset_mask'\]\[1\]: expected a bool, got 0$"),
+        ("yes", r"^options\['reset_mask'\]: expected .*got 'yes'$"),
+        ([False] * 3, r"^options\['reset_mask'\]: expected at least one True, got none$"),
+    ]:
+        with pytest.raises(irondog.ArgumentError, match=message):
+            a.reset(options={"reset_mask": bad})
+
+
+def _construction_fails(make: Callable[[], Any]) -> None:
+    try:
+        make()
+    except irondog.ConfigError:
+        return
+    raise AssertionError("expected a ConfigError")
+
+
+@pytest.mark.filterwarnings("error::pytest.PytestUnraisableExceptionWarning")
+def test_envs_whose_construction_raised_are_collected_quietly() -> None:
+    """An env whose __init__ raised (a bad config key) is closed by Gymnasium's __del__ when it
+    is collected; that close must not raise (it would surface as an unraisable-exception warning,
+    an error under filterwarnings=error)."""
+    from irondog.balance import BalanceEnv, BalanceVectorEnv
+    from irondog.sb3 import IronDogVecEnv
+
+    bad = {"no.such_key": 1}
+    for make in (
+        lambda: TrotEnv(config=bad),
+        lambda: TrotVectorEnv(2, config=bad),
+        lambda: BalanceEnv(config=bad),
+        lambda: BalanceVectorEnv(2, config=bad),
+        lambda: IronDogVecEnv(2, config=bad),
+    ):
+        _construction_fails(make)
+    gc.collect()
+    # and an explicit close of a half-built env is harmless too
+    TrotEnv.__new__(TrotEnv).close()
+    TrotVectorEnv.__new__(TrotVectorEnv).close()
+    IronDogVecEnv.__new__(IronDogVecEnv).close()
 
 
 @pytest.mark.parametrize(

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from gymnasium.vector import AutoresetMode
 
 import irondog
 from irondog import gait, kinematics
@@ -128,6 +129,7 @@ class BalanceVectorEnv(TrotVectorEnv):
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         gait: str = "stand",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
         merged = balance_config(config)
         super().__init__(
@@ -139,6 +141,7 @@ class BalanceVectorEnv(TrotVectorEnv):
             render_mode=render_mode,
             max_episode_steps=max_episode_steps,
             gait=gait,
+            autoreset_mode=autoreset_mode,
         )
         self.robot: Robot = irondog.make_robot(merged)
 

@@ -10,11 +10,12 @@ environment documentation, whose observation and reward tables are generated fro
 
 from __future__ import annotations
 
+import copy
 import operator
 import os
 import re
 import tomllib
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, SupportsFloat
 
@@ -22,6 +23,7 @@ import gymnasium
 import numpy as np
 import numpy.typing as npt
 from gymnasium import spaces
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
@@ -44,6 +46,9 @@ GAITS: tuple[str, ...] = tuple(_native.GAIT_PATTERNS)
 
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 """The ``render_mode`` values besides ``None``."""
+
+AUTORESET_MODES: tuple[str, ...] = tuple(m.value for m in AutoresetMode)
+"""The ``autoreset_mode`` string values of the vector env (or pass the ``AutoresetMode``)."""
 
 REWARD_INFO_KEYS: tuple[str, ...] = tuple(f"reward/{t}" for t in _native.REWARD_TERMS)
 """The ``info`` keys of the weighted reward terms, in ``REWARD_TERMS`` order."""
@@ -86,35 +91,110 @@ def _choice_arg(name: str, value: object, choices: tuple[str | None, ...]) -> No
         raise ArgumentError(f"{name}: expected one of {choices}, got {value!r}")
 
 
+def _is_seed(seed: object) -> bool:
+    return _is_int(seed) and 0 <= operator.index(seed) < _SEED_END  # type: ignore[arg-type]
+
+
 def _seed_arg(seed: object) -> int:
     """A reset seed: an integer in [0, 2**64)."""
-    if _is_int(seed):
-        s = operator.index(seed)  # type: ignore[arg-type]
-        if 0 <= s < _SEED_END:
-            return s
+    if _is_seed(seed):
+        return operator.index(seed)  # type: ignore[arg-type]
     raise ArgumentError(f"seed: expected None or an integer in [0, 2**64), got {seed!r}")
 
 
-def _robot(config: ConfigArg, max_episode_steps: int | None) -> Robot:
-    """The robot of ``config`` with ``task.max_episode_steps`` set if ``max_episode_steps`` is
-    given (it then overrides the config's value)."""
-    key = "task.max_episode_steps"
-    extra: list[tuple[str, Any]] = [] if max_episode_steps is None else [(key, max_episode_steps)]
+def _vector_seeds(seed: object, n: int) -> list[int | None]:
+    """The per-env seeds of a vector reset, as Gymnasium's vector envs take them: ``None`` (each
+    env continues its stream), an int s (env i gets s + i, mod 2**64) or a sequence of ``n``
+    ints or ``None``s, one per env."""
+    if seed is None:
+        return [None] * n
+    if _is_seed(seed):
+        s = operator.index(seed)  # type: ignore[arg-type]
+        return [(s + i) % _SEED_END for i in range(n)]
+    expected = (
+        f"None or an integer in [0, 2**64), or a list of {n} of them (one per env, None allowed)"
+    )
+    if isinstance(seed, list | tuple) or (isinstance(seed, np.ndarray) and seed.ndim == 1):
+        items = list(seed)
+        if len(items) != n:
+            raise ArgumentError(
+                f"seed: expected {expected}, got a {type(seed).__name__} of {len(items)}"
+            )
+        for i, s in enumerate(items):
+            if s is not None and not _is_seed(s):
+                raise ArgumentError(
+                    f"seed[{i}]: expected None or an integer in [0, 2**64), got {s!r}"
+                )
+        return [None if s is None else operator.index(s) for s in items]
+    raise ArgumentError(f"seed: expected {expected}, got {seed!r}")
+
+
+def _autoreset_arg(value: object) -> AutoresetMode:
+    """``autoreset_mode`` as ``SyncVectorEnv`` takes it: an ``AutoresetMode`` or its value."""
+    if isinstance(value, AutoresetMode):
+        return value
+    for mode in AutoresetMode:
+        if isinstance(value, str) and value == mode.value:
+            return mode
+    raise ArgumentError(
+        f"autoreset_mode: expected an AutoresetMode or one of {AUTORESET_MODES}, got {value!r}"
+    )
+
+
+def _reset_mask(options: dict[str, Any] | None, n: int) -> npt.NDArray[np.bool_]:
+    """``options["reset_mask"]`` (a (n,) bool array or a list of n bools) as a new bool array;
+    every env when there is none."""
+    if options is None or "reset_mask" not in options:
+        return np.ones(n, dtype=np.bool_)
+    m = options["reset_mask"]
+    expected = f"a bool array of shape ({n},) or a list of {n} bools"
+    if isinstance(m, np.ndarray):
+        if m.dtype != np.bool_ or m.shape != (n,):
+            raise ArgumentError(
+                f"options['reset_mask']: expected {expected}, got shape {m.shape} dtype {m.dtype}"
+            )
+        mask = m.copy()
+    elif isinstance(m, list | tuple):
+        if len(m) != n:
+            raise ArgumentError(
+                f"options['reset_mask']: expected {expected}, got a {type(m).__name__} of {len(m)}"
+            )
+        for i, x in enumerate(m):
+            if not isinstance(x, bool | np.bool_):
+                raise ArgumentError(f"options['reset_mask'][{i}]: expected a bool, got {x!r}")
+        mask = np.array(m, dtype=np.bool_)
+    else:
+        raise ArgumentError(f"options['reset_mask']: expected {expected}, got {m!r}")
+    if not mask.any():
+        raise ArgumentError("options['reset_mask']: expected at least one True, got none")
+    return mask
+
+
+def robot_with_limit(config: ConfigArg, max_episode_steps: int | None) -> Robot:
+    """The robot of ``config`` (None, a TOML path or a dict of dotted overrides), with
+    ``task.max_episode_steps`` set to ``max_episode_steps`` when that is given: the argument
+    overrides the config's key, which is otherwise the episode limit (shipped: 1000). Every env
+    of irondog (:class:`TrotEnv`, :class:`TrotVectorEnv`, :class:`irondog.sb3.IronDogVecEnv`)
+    builds its robot here, so the limit has one source of truth."""
+    extra: list[tuple[str, Any]] = (
+        [] if max_episode_steps is None else [("task.max_episode_steps", max_episode_steps)]
+    )
     if config is None:
         return default_robot() if not extra else Robot(None, extra)
     if isinstance(config, str | os.PathLike):
         return Robot(Path(config).read_text(encoding="utf-8"), extra)
     if isinstance(config, Mapping):
-        items = [(str(k), v) for k, v in config.items()]
-        if extra and key in config and config[key] != max_episode_steps:
-            raise ArgumentError(
-                f"max_episode_steps: expected the same value as config[{key!r}] when both are "
-                f"given, got {max_episode_steps!r} and {config[key]!r}"
-            )
+        items = [(str(k), v) for k, v in config.items() if not (extra and k == extra[0][0])]
         return Robot(None, items + extra)
     raise ArgumentError(
         f"config: expected None, a path or a dict of overrides, got {type(config).__name__}"
     )
+
+
+def episode_limit(robot: Robot) -> int:
+    """The robot's ``task.max_episode_steps``: the control steps after which an episode is
+    truncated."""
+    return int(_task_config(robot)["max_episode_steps"])
 
 
 def _task_config(robot: Robot) -> dict[str, Any]:
@@ -143,7 +223,7 @@ def _make_sim(
         if max_episode_steps is None
         else _int_arg("max_episode_steps", max_episode_steps, 1, _STEPS_END)
     )
-    robot = _robot(config, limit)
+    robot = robot_with_limit(config, limit)
     try:
         sim = _native.BatchSim(
             robot,
@@ -157,7 +237,7 @@ def _make_sim(
         # Every argument is checked above: what the batch still rejects comes from the config
         # (e.g. a control step that is not a whole number of physics steps).
         raise ConfigError(f"config: {e}") from e
-    return sim, int(_task_config(robot)["max_episode_steps"])
+    return sim, episode_limit(robot)
 
 
 def _as_array(name: str, value: object, shape: tuple[int, ...]) -> npt.NDArray[Any]:
@@ -192,6 +272,16 @@ def _single_action_message(message: str) -> str:
     return _ENV_ACTION_RE.sub(sub, message)
 
 
+def _spec_with_limit(spec: EnvSpec | None, limit: int | None) -> EnvSpec | None:
+    """``spec`` (as ``gymnasium.make``/``make_vec`` set it) with ``max_episode_steps`` the env's
+    own limit."""
+    if spec is None or limit is None:
+        return spec
+    out = copy.copy(spec)
+    out.max_episode_steps = limit
+    return out
+
+
 class _Frames:
     """The lazily built renderer shared by both envs."""
 
@@ -215,6 +305,7 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         "render_modes": list(RENDER_MODES),
         "render_fps": 50,
     }
+    _spec: EnvSpec | None = None
 
     def __init__(
         self,
@@ -226,6 +317,7 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         max_episode_steps: int | None = None,
         gait: str = "trot",
     ) -> None:
+        self._frames = _Frames()
         self.sim, self.max_episode_steps = _make_sim(
             1, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
         )
@@ -238,7 +330,17 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         self.metadata = {**TrotEnv.metadata, "render_fps": round(1.0 / self.dt)}
         self.action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
         self.observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
-        self._frames = _Frames()
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` ``gymnasium.make`` built this env from, with ``max_episode_steps``
+        the env's own limit (``make`` records None: the registration adds no ``TimeLimit``),
+        so code that reads it, and ``gymnasium.make(env.spec)``, agree with the env."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = _spec_with_limit(value, getattr(self, "max_episode_steps", None))
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -276,7 +378,8 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         info["clamped_legs"] = int(self.sim.clamped[0])
         return obs[0].copy(), float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
-    def render(self) -> npt.NDArray[np.uint8] | None:
+    # Typed Any: Gymnasium's own annotation (a free RenderFrame TypeVar) admits no concrete type.
+    def render(self) -> Any:
         """An (H, W, 3) uint8 frame of the robot (``render_mode="rgb_array"``); ``None``, with a
         warning, when the env was made without a render mode."""
         if self.render_mode is None:
@@ -288,16 +391,20 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         return self._frames.frame(self.sim, 0)
 
     def close(self) -> None:
-        """Drop the renderer; the env may still be used, and closing twice is allowed."""
-        self._frames.close()
+        """Drop the renderer; the env may still be used, and closing twice is allowed (so is
+        closing an env whose construction raised)."""
+        frames = getattr(self, "_frames", None)
+        if frames is not None:
+            frames.close()
 
 
 class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[Any]]):
     metadata: dict[str, Any] = {  # noqa: RUF012
         "render_modes": list(RENDER_MODES),
         "render_fps": 50,
-        "autoreset_mode": AutoresetMode.SAME_STEP,
+        "autoreset_mode": AutoresetMode.NEXT_STEP,
     }
+    _spec: EnvSpec | None = None
 
     def __init__(
         self,
@@ -309,8 +416,11 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         gait: str = "trot",
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
     ) -> None:
+        self._frames = _Frames()
         n = _int_arg("num_envs", num_envs, 1)
+        mode = _autoreset_arg(autoreset_mode)
         self.sim, self.max_episode_steps = _make_sim(
             n, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
         )
@@ -319,84 +429,102 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
         self.terrain = terrain
         self.gait = gait
         self.render_mode = render_mode
+        self.autoreset_mode: AutoresetMode = mode
         self.dt: float = self.sim.control_dt
         self.physics_dt: float = self.sim.physics_dt
-        self.metadata = {**TrotVectorEnv.metadata, "render_fps": round(1.0 / self.dt)}
+        self.metadata = {
+            **TrotVectorEnv.metadata,
+            "render_fps": round(1.0 / self.dt),
+            "autoreset_mode": mode,
+        }
         self.single_action_space = spaces.Box(-1.0, 1.0, (ACTION_SIZE,), np.float32)
         self.single_observation_space = spaces.Box(-np.inf, np.inf, (OBS_SIZE,), np.float32)
         self.action_space = batch_space(self.single_action_space, n)
         self.observation_space = batch_space(self.single_observation_space, n)
         self._env_rngs: list[np.random.Generator] | None = None
-        self._frames = _Frames()
+        # The envs whose episode ended at the last step: reset at the next step (NEXT_STEP),
+        # or to be reset by the caller before the next step (DISABLED).
+        self._autoreset_envs = np.zeros(n, dtype=np.bool_)
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The ``EnvSpec`` ``gymnasium.make_vec`` built this env from, with
+        ``max_episode_steps`` the env's own limit (see :attr:`TrotEnv.spec`)."""
+        return self._spec
+
+    @spec.setter
+    def spec(self, value: EnvSpec | None) -> None:
+        self._spec = _spec_with_limit(value, getattr(self, "max_episode_steps", None))
 
     def _next_seed(self, i: int) -> int:
         assert self._env_rngs is not None
         return int(self._env_rngs[i].integers(0, _DRAW_END))
 
     def reset(
-        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+        self,
+        *,
+        seed: int | Sequence[int | None] | npt.NDArray[np.integer[Any]] | None = None,
+        options: dict[str, Any] | None = None,
     ) -> tuple[ObsArray, dict[str, Any]]:
-        """Reset every env, or those of ``options["reset_mask"]`` (a (N,) bool array). With
-        ``seed`` = s, env i is seeded with s + i (mod 2**64), as a :class:`TrotEnv` reset with
-        that seed; without it each env's seed is the next draw of its own seed stream. ``info``
-        is empty."""
-        native = None if seed is None else _seed_arg(seed)
-        _check_options(options, ("reset_mask",))
+        """Reset every env, or those of ``options["reset_mask"]`` (a (N,) bool array or a list
+        of N bools). ``seed`` is ``None``, an int s (env i is seeded with s + i, mod 2**64, as a
+        :class:`TrotEnv` reset with that seed, and ``np_random`` with s) or a list of N seeds,
+        one per env (``None`` entries continue that env's stream). An env reset without a seed
+        takes the next draw of its own seed stream. ``info`` is empty; bad arguments raise
+        ``ValueError`` and change nothing."""
         n = self.num_envs
-        mask = np.ones(n, dtype=np.bool_)
-        if options is not None and "reset_mask" in options:
-            m = options["reset_mask"]
-            if not (isinstance(m, np.ndarray) and m.dtype == np.bool_ and m.shape == (n,)):
-                got = f"shape {m.shape} dtype {m.dtype}" if isinstance(m, np.ndarray) else repr(m)
-                raise ArgumentError(
-                    f"options['reset_mask']: expected a bool array of shape ({n},), got {got}"
-                )
-            if not m.any():
-                raise ArgumentError("options['reset_mask']: expected at least one True, got none")
-            mask = m.copy()
+        seeds = _vector_seeds(seed, n)
+        _check_options(options, ("reset_mask",))
+        mask = _reset_mask(options, n)
         if self._env_rngs is None and not mask.all():
             raise ArgumentError(
                 "options['reset_mask']: expected a reset of every env first, got a masked reset "
                 "of a vector env never reset"
             )
+        if seed is not None and not isinstance(seed, list | tuple | np.ndarray):
+            super().reset(seed=seeds[0])
         indices = np.flatnonzero(mask)
-        if native is not None:
-            super().reset(seed=native)
-        elif self._env_rngs is None:
-            native = int(self.np_random.integers(0, _DRAW_END))
-        if native is not None:
-            seeds = [(native + int(i)) % _SEED_END for i in indices]
-            rngs = [seeding.np_random(s)[0] for s in seeds]
-            if self._env_rngs is None:
-                self._env_rngs = rngs
-            else:
-                for i, g in zip(indices, rngs, strict=True):
-                    self._env_rngs[int(i)] = g
+        native: list[int] = []
+        fresh: dict[int, np.random.Generator] = {}
+        base: int | None = None
+        for i in indices.tolist():
+            s = seeds[i]
+            if s is None and self._env_rngs is not None:
+                native.append(self._next_seed(i))
+                continue
+            if s is None:
+                # The first reset without a seed: one draw of np_random, env i gets it + i.
+                if base is None:
+                    base = int(self.np_random.integers(0, _DRAW_END))
+                s = (base + i) % _SEED_END
+            native.append(s)
+            fresh[i] = seeding.np_random(s)[0]
+        obs = self.sim.reset_subset(indices, native)
+        if self._env_rngs is None:
+            self._env_rngs = [fresh[i] for i in range(n)]
         else:
-            seeds = [self._next_seed(int(i)) for i in indices]
-        obs = self.sim.reset_subset(indices, seeds)
+            for i, g in fresh.items():
+                self._env_rngs[i] = g
+        self._autoreset_envs[mask] = False
         return obs.copy(), {}
 
-    def _info(self) -> dict[str, Any]:
-        n = self.num_envs
+    def _step_values(self) -> list[tuple[str, npt.NDArray[Any]]]:
+        """Each step ``info`` key and its (N,) values, in the dtypes Gymnasium's ``_add_info``
+        gives a :class:`TrotEnv`'s info (float64, bool, int64)."""
         sim = self.sim
         terms = sim.reward_terms
         values: list[tuple[str, npt.NDArray[Any]]] = [
-            (k, terms[:, j].copy()) for j, k in enumerate(REWARD_INFO_KEYS)
+            (k, terms[:, j].astype(np.float64)) for j, k in enumerate(REWARD_INFO_KEYS)
         ]
         values += [
             ("sim_unstable", sim.sim_unstable.copy()),
-            ("x_velocity", sim.x_velocity.copy()),
-            ("distance", sim.distance.copy()),
-            ("roll", sim.roll.copy()),
-            ("pitch", sim.pitch.copy()),
-            ("clamped_legs", sim.clamped.copy()),
+            ("x_velocity", sim.x_velocity.astype(np.float64)),
+            ("distance", sim.distance.astype(np.float64)),
+            ("roll", sim.roll.astype(np.float64)),
+            ("pitch", sim.pitch.astype(np.float64)),
+            ("clamped_legs", sim.clamped.astype(np.int64)),
         ]
-        info: dict[str, Any] = {}
-        for k, v in values:
-            info[k] = v
-            info[f"_{k}"] = np.ones(n, dtype=np.bool_)
-        return info
+        return values
 
     def step(
         self, actions: ActArray
@@ -408,38 +536,55 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
         dict[str, Any],
     ]:
         """Step all N envs with ``actions`` (N, 12) in one native call; finished envs are reset
-        in the same step (see the class documentation). Bad actions raise ``ValueError`` and
-        change nothing."""
+        as ``autoreset_mode`` says (see the class documentation). Bad actions raise
+        ``ValueError`` and change nothing."""
         a = _as_array("actions", actions, (self.num_envs, ACTION_SIZE))
+        mode = self.autoreset_mode
+        pending = self._autoreset_envs
+        if mode is AutoresetMode.DISABLED and pending.any():
+            raise ArgumentError(
+                f"actions: expected a reset of the finished envs {np.flatnonzero(pending).tolist()}"
+                " first (autoreset_mode DISABLED: reset(options={'reset_mask': mask})), got a step"
+            )
         obs_buf, reward_buf, term_buf, trunc_buf, _ = self.sim.step(a)
         obs = obs_buf.copy()
         rewards = reward_buf.astype(np.float64)
         terminated = term_buf.copy()
         truncated = trunc_buf.copy()
-        info = self._info()
-        done = terminated | truncated
-        if done.any():
+        values = self._step_values()
+        if mode is AutoresetMode.NEXT_STEP and pending.any():
+            # As SyncVectorEnv: an env that ended at the last step is reset instead of stepped
+            # (its action and the native step it took from the finished state are discarded),
+            # with reward 0, no flags and none of the step info.
+            idx = np.flatnonzero(pending)
+            reset = self.sim.reset_subset(idx, [self._next_seed(int(i)) for i in idx])
+            obs[idx] = reset[idx]
+            rewards[idx] = 0.0
+            terminated[idx] = False
+            truncated[idx] = False
+            info = _masked(values, ~pending)
+        elif mode is AutoresetMode.SAME_STEP and (terminated | truncated).any():
+            done = terminated | truncated
             idx = np.flatnonzero(done)
             final_obs = np.full(self.num_envs, None, dtype=object)
-            final_info: dict[str, Any] = {}
             for i in idx:
                 final_obs[i] = obs[i].copy()
-            for k in INFO_KEYS:
-                v = info[k]
-                final_info[k] = np.where(done, v, np.zeros_like(v))
-                final_info[f"_{k}"] = done.copy()
-                v[idx] = 0
-                info[f"_{k}"] = ~done
-            seeds = [self._next_seed(int(i)) for i in idx]
-            fresh = self.sim.reset_subset(idx, seeds)
-            obs[idx] = fresh[idx]
-            info["final_obs"] = final_obs
-            info["_final_obs"] = done.copy()
-            info["final_info"] = final_info
-            info["_final_info"] = done.copy()
+            reset = self.sim.reset_subset(idx, [self._next_seed(int(i)) for i in idx])
+            obs[idx] = reset[idx]
+            info = {
+                "final_obs": final_obs,
+                "_final_obs": done.copy(),
+                "final_info": _masked(values, done),
+                "_final_info": done.copy(),
+                **_masked(values, ~done),
+            }
+        else:
+            info = _masked(values, np.ones(self.num_envs, dtype=np.bool_))
+        if mode is not AutoresetMode.SAME_STEP:
+            self._autoreset_envs = terminated | truncated
         return obs, rewards, terminated, truncated, info
 
-    def render(self) -> tuple[npt.NDArray[np.uint8], ...] | None:
+    def render(self) -> Any:
         """One (H, W, 3) uint8 frame per env (``render_mode="rgb_array"``); ``None``, with a
         warning, when the env was made without a render mode."""
         if self.render_mode is None:
@@ -451,8 +596,29 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
         return tuple(self._frames.frame(self.sim, i) for i in range(self.num_envs))
 
     def close_extras(self, **kwargs: Any) -> None:
-        """Drop the renderer."""
-        self._frames.close()
+        """Drop the renderer (nothing to drop if the construction raised)."""
+        frames = getattr(self, "_frames", None)
+        if frames is not None:
+            frames.close()
+
+
+def _masked(
+    values: list[tuple[str, npt.NDArray[Any]]], present: npt.NDArray[np.bool_]
+) -> dict[str, Any]:
+    """The vector ``info`` of ``values`` for the envs ``present``, as Gymnasium's ``_add_info``
+    builds it from per-env infos: each key with its ``_<key>`` mask, the values of the other
+    envs zero, and no key at all when no env is present."""
+    info: dict[str, Any] = {}
+    if not present.any():
+        return info
+    absent = ~present
+    for k, v in values:
+        if absent.any():
+            v = v.copy()
+            v[absent] = 0
+        info[k] = v
+        info[f"_{k}"] = present.copy()
+    return info
 
 
 def _fmt(x: float) -> str:
@@ -518,7 +684,7 @@ def _rewards_list(reward: dict[str, Any]) -> str:
     return "\n".join(lines)
 
 
-def _args_table(threads_default: str) -> str:
+def _args_table(threads_default: str, vector: bool) -> str:
     rows = [
         ("action_mode", "str", '"residual_foot"', f"one of {ACTION_MODES} (see Action Space)"),
         ("terrain", "str", '"flat"', f"one of {TERRAINS}; `task.terrain` sets their sizes"),
@@ -529,7 +695,13 @@ def _args_table(threads_default: str) -> str:
             'a TOML file or dotted overrides, e.g. `{"task.reward.scales.energy": -1e-3}`; '
             "bad keys or values raise `irondog.ConfigError`",
         ),
-        ("num_threads", "int", threads_default, "the native batch's threads; 0 means all cores"),
+        (
+            "num_threads",
+            "int",
+            threads_default,
+            "the native batch's threads; 0 means all cores; more than the machine's cores "
+            "(`irondog._native.BatchSim.max_threads()`) raises `irondog.ConfigError`",
+        ),
         (
             "render_mode",
             "None or str",
@@ -540,10 +712,21 @@ def _args_table(threads_default: str) -> str:
             "max_episode_steps",
             "int or None",
             "None",
-            "the episode limit in control steps; `None` keeps the config's (shipped: 1000)",
+            "the episode limit in control steps; when given it overrides the config's "
+            "`task.max_episode_steps`, which `None` keeps (shipped: 1000)",
         ),
         ("gait", "str", '"trot"', f"the baseline's gait pattern, one of {GAITS}"),
     ]
+    if vector:
+        rows.append(
+            (
+                "autoreset_mode",
+                "AutoresetMode or str",
+                "AutoresetMode.NEXT_STEP",
+                f"as `SyncVectorEnv`'s: an `AutoresetMode` or one of {AUTORESET_MODES} "
+                "(see Autoreset)",
+            )
+        )
     lines = ["| Parameter | Type | Default | Description |", "|---|---|---|---|"]
     lines += [f"| `{a}` | {t} | `{d}` | {text} |" for a, t, d, text in rows]
     return "\n".join(lines)
@@ -571,15 +754,28 @@ def _doc(vector: bool) -> str:
         )
         autoreset = (
             "\n### Autoreset\n"
-            "Only ``AutoresetMode.SAME_STEP`` is offered (``metadata['autoreset_mode']``). On a "
-            "step where env i terminates or truncates it is reset inside that step: its row of the "
-            "returned observations is the new episode's first observation, "
-            "``info['final_obs'][i]`` and ``info['final_info']`` (with the masks ``_final_obs``, "
-            "``_final_info`` and ``final_info['_<key>']``) hold the finished episode's last "
-            "observation and step info, and the step keys of ``info`` are masked out (``_<key>`` "
-            "False, value 0) for env i, as Gymnasium's ``SyncVectorEnv`` does in this mode with a "
-            "reset that returns an empty info. Env i's k-th automatic reset is seeded by the k-th "
-            "draw of its own seed stream (``np_random(s + i)``), independent of N and threads.\n"
+            "``autoreset_mode`` (also ``metadata['autoreset_mode']``) is one of Gymnasium's "
+            "``AutoresetMode``s, given as the enum or its value, with ``SyncVectorEnv``'s "
+            "semantics (tested against it over :class:`TrotEnv`s, whose reset info is empty):\n\n"
+            "- ``NEXT_STEP`` (``'NextStep'``, the default, as ``SyncVectorEnv``'s): the step "
+            "after env i terminates or truncates resets it instead of stepping it; its row is "
+            "the new episode's first observation, with reward 0, both flags False, its action "
+            "ignored and its step keys masked out of ``info``. Gymnasium's vector wrappers "
+            "(``NormalizeObservation``, ``TransformObservation``, ``RecordEpisodeStatistics`` "
+            "...) expect this mode.\n"
+            "- ``SAME_STEP`` (``'SameStep'``): env i is reset inside the step that ends it: its "
+            "row of the returned observations is the new episode's first observation, "
+            "``info['final_obs'][i]`` and ``info['final_info']`` (with the masks "
+            "``_final_obs``, ``_final_info`` and ``final_info['_<key>']``) hold the finished "
+            "episode's last observation and step info, and the step keys of ``info`` are "
+            "masked out for env i.\n"
+            "- ``DISABLED`` (``'Disabled'``): finished envs are reset by the caller, "
+            "``reset(options={'reset_mask': mask})``; a step while one is still finished raises "
+            "``ValueError`` and changes nothing (``SyncVectorEnv`` fails an assertion).\n\n"
+            "A masked-out key has ``_<key>`` False and value 0; a key whose mask would be all "
+            "False (every env reset on that step) is left out, as ``SyncVectorEnv`` leaves it. "
+            "Env i's k-th automatic reset is seeded by the k-th draw of its own seed stream "
+            "(``np_random(s + i)``), independent of N and threads.\n"
         )
         info_text = (
             "``info`` is a dict of (N,) arrays with the ``_<key>`` masks of Gymnasium's vector "
@@ -667,7 +863,7 @@ the vector entry point or when constructing the class directly.
 ``gymnasium.make("irondog/Trot-v0", **kw)``, ``gymnasium.make_vec("irondog/Trot-v0",
 num_envs=N, vectorization_mode="vector_entry_point", **kw)``, or the class directly:
 
-{_args_table(threads_default)}
+{_args_table(threads_default, vector)}
 
 Bad values raise ``ValueError`` naming the argument with what was expected and what was given.
 ``dt`` (the control step, s), ``physics_dt`` (s), ``max_episode_steps`` and ``sim`` are
