@@ -15,7 +15,8 @@ from stable_baselines3.common.vec_env import VecEnv, VecNormalize
 
 import irondog
 from irondog import _native
-from irondog.sb3 import ENV_METHODS, INFO_SCALARS, IronDogVecEnv, episode_seed
+from irondog.envs import TrotVectorEnv
+from irondog.sb3 import ATTRS, ENV_METHODS, INFO_SCALARS, IronDogVecEnv, episode_seed
 
 
 def _zeros(n: int) -> np.ndarray:
@@ -130,6 +131,26 @@ def test_config_file_and_time_limit(tmp_path: Path) -> None:
     assert dones == [False, False, True, False, False, True]
 
 
+@pytest.mark.parametrize("form", ["dict", "toml"])
+def test_config_limit_is_honoured(tmp_path: Path, form: str) -> None:
+    """`task.max_episode_steps` of a config dict or partial TOML is the time limit (truncation
+    and TimeLimit.truncated), as in TrotVectorEnv; the kwarg, when given, overrides it."""
+    path = tmp_path / "limit.toml"
+    path.write_text("[task]\nmax_episode_steps = 4\n")
+    config: object = {"task.max_episode_steps": 4} if form == "dict" else path
+    env = IronDogVecEnv(2, config=config, num_threads=1, seed=0)  # type: ignore[arg-type]
+    assert env.max_episode_steps == 4 and env.get_attr("max_episode_steps") == [4, 4]
+    vec = TrotVectorEnv(2, config=config, num_threads=1)  # type: ignore[arg-type]
+    assert vec.max_episode_steps == env.max_episode_steps
+    env.reset()
+    for k in range(4):
+        _, _, dones, infos = env.step(_zeros(2))
+        assert dones.all() == (k == 3)
+    assert all(i["TimeLimit.truncated"] is True and i["episode"]["l"] == 4 for i in infos)
+    short = IronDogVecEnv(1, config=config, max_episode_steps=2, num_threads=1, seed=0)  # type: ignore[arg-type]
+    assert short.max_episode_steps == 2
+
+
 def test_step_infos_carry_terms_and_scalars() -> None:
     env = IronDogVecEnv(3, num_threads=1, seed=2)
     env.reset()
@@ -140,11 +161,30 @@ def test_step_infos_carry_terms_and_scalars() -> None:
         assert all(isinstance(v, float) for v in terms)
         np.testing.assert_allclose(terms, sim.reward_terms[i], rtol=0, atol=0)
         assert sum(terms) == pytest.approx(float(rew[i]), abs=1e-5)
-        assert set(INFO_SCALARS) == {"sim_unstable", "x_velocity", "distance", "roll", "pitch"}
-        for key in INFO_SCALARS:
+        floats = {"sim_unstable", "x_velocity", "distance", "roll", "pitch"}
+        assert set(INFO_SCALARS) == {*floats, "clamped_legs"}
+        for key in floats:
             assert isinstance(info[key], float)
         assert info["roll"] == pytest.approx(float(sim.roll[i]))
         assert info["sim_unstable"] == 0.0
+        # as the Gymnasium env's info: the legs whose targets were clamped, an int
+        assert isinstance(info["clamped_legs"], int)
+        assert info["clamped_legs"] == int(sim.clamped[i])
+
+
+def test_clamped_legs_counts_clamped_targets() -> None:
+    # foot residuals of 0.2 m push every foot target out of the workspace: 4 legs clamped, the
+    # same count as the Gymnasium env's info
+    cfg = {"task.action.foot_scale": 0.2}
+    env = IronDogVecEnv(2, config=cfg, num_threads=1, seed=2)
+    env.reset()
+    gym_env = gym.make("irondog/Trot-v0", config=cfg)
+    gym_env.reset(seed=2)
+    for value, legs in ((0.0, 0), (1.0, 4)):
+        _, _, _, infos = env.step(np.full((2, 12), value, np.float32))
+        info = gym_env.step(np.full(12, value, np.float32))[4]
+        assert [i["clamped_legs"] for i in infos] == [legs, legs]
+        assert info["clamped_legs"] == legs
 
 
 def test_attrs_methods_and_wrapping() -> None:
@@ -155,12 +195,24 @@ def test_attrs_methods_and_wrapping() -> None:
     assert env.get_attr("dt") == [pytest.approx(0.02)] * 3
     assert env.has_attr("physics_dt")
     assert not env.has_attr("no_such_attr")
-    env.set_attr("label", "x", indices=[1])
-    assert env.get_attr("label", indices=1) == ["x"]
-    with pytest.raises(AttributeError, match="label"):
+    assert env.get_attr("max_episode_steps") == [1000] * 3
+    assert set(ATTRS) == {"render_mode", "action_mode", "terrain", "gait"} | {
+        "max_episode_steps",
+        "dt",
+        "physics_dt",
+        "total_mass",
+    }
+    with pytest.raises(AttributeError, match=r"^attr_name: expected one of .*got 'label'$"):
         env.get_attr("label")
-    with pytest.raises(ValueError, match=r"^attr_name: expected"):
+    # set_attr never silently does nothing: an unknown name and a read-only one both raise
+    with pytest.raises(
+        AttributeError, match=r"^attr_name: expected an attribute of the envs, .*got 'label'$"
+    ):
+        env.set_attr("label", "x", indices=[1])
+    assert not env.has_attr("label")
+    with pytest.raises(AttributeError, match=r"^attr_name: 'terrain' is read-only"):
         env.set_attr("terrain", "flat")
+    assert env.get_attr("terrain") == ["rough"] * 3
     with pytest.raises(ValueError, match=r"^indices: expected"):
         env.get_attr("dt", indices=[3])
     cmds = env.env_method("commands")

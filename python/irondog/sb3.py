@@ -17,7 +17,7 @@ count.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -27,7 +27,7 @@ from gymnasium import spaces
 
 import irondog
 from irondog import _native
-from irondog.envs import ACTION_MODES, TERRAINS
+from irondog.envs import ACTION_MODES, TERRAINS, episode_limit, robot_with_limit
 from irondog.errors import ArgumentError
 from irondog.extras import extra_hint
 from irondog.robot import ConfigArg, Robot
@@ -35,8 +35,9 @@ from irondog.robot import ConfigArg, Robot
 with extra_hint("train", "irondog.sb3"):
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-INFO_SCALARS = ("sim_unstable", "x_velocity", "distance", "roll", "pitch")
-"""The per-step scalars put in every info dict, besides ``reward/<term>``."""
+INFO_SCALARS = ("sim_unstable", "x_velocity", "distance", "roll", "pitch", "clamped_legs")
+"""The per-step values put in every info dict, besides ``reward/<term>``: floats, and
+``clamped_legs`` an int (the legs whose targets were clamped, as the Gymnasium env's info)."""
 
 ENV_METHODS = (
     "baseline_actions",
@@ -50,6 +51,18 @@ ENV_METHODS = (
     "gait_times",
 )
 """The per-env readers :meth:`IronDogVecEnv.env_method` forwards (one row of the batch's array)."""
+
+ATTRS = (
+    "render_mode",
+    "action_mode",
+    "terrain",
+    "gait",
+    "max_episode_steps",
+    "dt",
+    "physics_dt",
+    "total_mass",
+)
+"""The env attributes :meth:`IronDogVecEnv.get_attr` reads (the same for every env, read-only)."""
 
 _SEED_LIMIT = 2**63
 
@@ -67,18 +80,6 @@ def episode_seed(base: int, index: int, episode: int) -> int:
     return (int(state[0]) << 31) ^ int(state[1])
 
 
-def _config_with_limit(config: ConfigArg, max_episode_steps: int) -> Robot:
-    """The robot of ``config`` with ``task.max_episode_steps`` set to ``max_episode_steps``."""
-    if config is None:
-        return irondog.make_robot({"task.max_episode_steps": max_episode_steps})
-    if isinstance(config, Mapping):
-        merged = dict(config)
-        merged["task.max_episode_steps"] = max_episode_steps
-        return irondog.make_robot(merged)
-    base = irondog.make_robot(config)
-    return _native.Robot(base.config_toml(), [("task.max_episode_steps", max_episode_steps)])
-
-
 class IronDogVecEnv(VecEnv):
     """N Iron Dog Mini trot episodes as one SB3 ``VecEnv`` (see the module docstring).
 
@@ -87,8 +88,11 @@ class IronDogVecEnv(VecEnv):
         action_mode: ``"residual_foot"`` (default), ``"residual_joint"`` or ``"joint"``.
         terrain: ``"flat"`` (default), ``"rough"``, ``"slope"`` or ``"tilt"``.
         config: ``None``, a TOML path or a dict of dotted overrides (see ``irondog.make_robot``).
-        num_threads: the batch's worker threads; 0 means all cores.
-        max_episode_steps: the time limit in 20 ms control steps (default 1000, 20 s).
+        num_threads: the batch's worker threads; 0 means all cores; more than the machine's
+            cores raises ``irondog.ConfigError``.
+        max_episode_steps: the time limit in 20 ms control steps; when given it overrides the
+            config's ``task.max_episode_steps``, which ``None`` keeps (shipped: 1000, 20 s), as
+            in :class:`irondog.envs.TrotEnv`.
         gait: the baseline gait pattern (``"trot"`` by default).
         seed: the base seed of the first :meth:`reset`; ``None`` draws one.
     """
@@ -101,7 +105,7 @@ class IronDogVecEnv(VecEnv):
         terrain: str = "flat",
         config: ConfigArg = None,
         num_threads: int = 0,
-        max_episode_steps: int = 1000,
+        max_episode_steps: int | None = None,
         gait: str = "trot",
         seed: int | None = None,
     ) -> None:
@@ -111,20 +115,22 @@ class IronDogVecEnv(VecEnv):
             raise ArgumentError(f"action_mode: expected one of {ACTION_MODES}, got {action_mode!r}")
         if terrain not in TERRAINS:
             raise ArgumentError(f"terrain: expected one of {TERRAINS}, got {terrain!r}")
-        if (
+        if max_episode_steps is not None and (
             isinstance(max_episode_steps, bool)
             or not isinstance(max_episode_steps, int)
-            or max_episode_steps < 1
+            or not 1 <= max_episode_steps < 2**32
         ):
             raise ArgumentError(
-                f"max_episode_steps: expected an integer ≥ 1, got {max_episode_steps!r}"
+                "max_episode_steps: expected None or an integer in [1, 2**32), got "
+                f"{max_episode_steps!r}"
             )
         if isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 0:
             raise ArgumentError(f"num_threads: expected an integer ≥ 0, got {num_threads!r}")
         if seed is not None:
             _check_seed("seed", seed)
-        self._robot = _config_with_limit(config, max_episode_steps)
-        self._sim: _native.BatchSim | None = _native.BatchSim(
+        self._sim: _native.BatchSim | None = None
+        self._robot = robot_with_limit(config, max_episode_steps)
+        self._sim = _native.BatchSim(
             self._robot,
             num_envs,
             action_mode=action_mode,
@@ -135,7 +141,7 @@ class IronDogVecEnv(VecEnv):
         self.action_mode = action_mode
         self.terrain = terrain
         self.gait = gait
-        self.max_episode_steps = max_episode_steps
+        self.max_episode_steps = episode_limit(self._robot)
         self.dt = self._sim.control_dt
         self.physics_dt = self._sim.physics_dt
         self.total_mass = float(self._robot.total_mass())
@@ -144,12 +150,11 @@ class IronDogVecEnv(VecEnv):
             "action_mode": action_mode,
             "terrain": terrain,
             "gait": gait,
-            "max_episode_steps": max_episode_steps,
+            "max_episode_steps": self.max_episode_steps,
             "dt": self.dt,
             "physics_dt": self.physics_dt,
             "total_mass": self.total_mass,
         }
-        self._user_attrs: list[dict[str, Any]] = [{} for _ in range(num_envs)]
         obs_space = spaces.Box(-np.inf, np.inf, shape=(self._sim.obs_size,), dtype=np.float32)
         act_space = spaces.Box(-1.0, 1.0, shape=(self._sim.action_size,), dtype=np.float32)
         super().__init__(num_envs, obs_space, act_space)
@@ -241,7 +246,8 @@ class IronDogVecEnv(VecEnv):
         return obs, rewards, dones.copy(), infos
 
     def close(self) -> None:
-        """Release the native batch; the env cannot be used afterwards."""
+        """Release the native batch; the env cannot be used afterwards. Closing twice is allowed
+        (so is closing an env whose construction raised)."""
         self._sim = None
 
     def seed(self, seed: int | None = None) -> Sequence[int | None]:
@@ -253,26 +259,27 @@ class IronDogVecEnv(VecEnv):
         return [seed + i for i in range(self.num_envs)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """The attribute ``attr_name`` of the envs ``indices`` (built-in or set by set_attr)."""
+        """The attribute ``attr_name`` of the envs ``indices``, one of :data:`ATTRS`; another
+        name raises ``AttributeError`` (so SB3's ``has_attr`` answers False)."""
         idx = self._indices(indices)
-        if attr_name in self._builtin_attrs:
-            return [self._builtin_attrs[attr_name] for _ in idx]
-        values = []
-        for i in idx:
-            if attr_name not in self._user_attrs[i]:
-                raise AttributeError(f"env {i} has no attribute {attr_name!r}")
-            values.append(self._user_attrs[i][attr_name])
-        return values
+        if attr_name not in self._builtin_attrs:
+            raise AttributeError(f"attr_name: expected one of {ATTRS}, got {attr_name!r}")
+        return [self._builtin_attrs[attr_name] for _ in idx]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        """Set a user attribute on the envs ``indices``; the built-in ones are read-only."""
+        """Always raises ``AttributeError`` naming ``attr_name``: the envs' attributes
+        (:data:`ATTRS`) are fixed when the batch is built (make a new env to change one), and
+        any other name would change nothing in the simulation."""
+        self._indices(indices)
         if attr_name in self._builtin_attrs:
-            raise ArgumentError(
-                f"attr_name: expected a name other than the read-only {sorted(self._builtin_attrs)}"
-                f", got {attr_name!r}"
+            raise AttributeError(
+                f"attr_name: {attr_name!r} is read-only (fixed when the batch is built; make a "
+                "new IronDogVecEnv to change it)"
             )
-        for i in self._indices(indices):
-            self._user_attrs[i][attr_name] = value
+        raise AttributeError(
+            f"attr_name: expected an attribute of the envs, one of {ATTRS} (all read-only), "
+            f"got {attr_name!r}"
+        )
 
     def env_method(
         self,
@@ -350,6 +357,7 @@ class IronDogVecEnv(VecEnv):
             sim.distance.tolist(),
             sim.roll.tolist(),
             sim.pitch.tolist(),
+            sim.clamped.tolist(),
         )
         infos: list[dict[str, Any]] = []
         for i, row in enumerate(terms):
@@ -359,6 +367,7 @@ class IronDogVecEnv(VecEnv):
             info["distance"] = cols[2][i]
             info["roll"] = cols[3][i]
             info["pitch"] = cols[4][i]
+            info["clamped_legs"] = cols[5][i]
             infos.append(info)
         return infos
 
@@ -372,6 +381,7 @@ def _check_seed(arg: str, seed: object) -> None:
 
 __all__ = [
     "ACTION_MODES",
+    "ATTRS",
     "ENV_METHODS",
     "INFO_SCALARS",
     "TERRAINS",
