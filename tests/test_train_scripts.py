@@ -715,9 +715,10 @@ def test_evaluate_honours_a_config_time_limit(tmp_path: Path) -> None:
 
 
 def test_evaluate_writes_the_json_before_the_video(tmp_path: Path) -> None:
+    # The video is written last; when it fails the JSON, servo stream and plots are there.
     blocker = tmp_path / "not_a_folder"
     blocker.write_text("", encoding="utf-8")
-    out_json = tmp_path / "eval.json"
+    out_json, servo, plots = tmp_path / "eval.json", tmp_path / "servo.csv", tmp_path / "plots"
     out = _run(
         "evaluate.py",
         "--episodes",
@@ -729,10 +730,16 @@ def test_evaluate_writes_the_json_before_the_video(tmp_path: Path) -> None:
         "--video-size",
         "32",
         "24",
+        "--export-servo",
+        str(servo),
+        "--plots",
+        str(plots),
         "--json",
         str(out_json),
     )
     assert out.returncode != 0
     data = json.loads(out_json.read_text())
     assert data["policies"]["trot"]["mean_episode_length"] == 5
+    assert data["servo_export"]["rows"] == 5 and servo.is_file()
+    assert (plots / "roll_pitch.png").is_file()
     assert "video" not in data

@@ -13,8 +13,8 @@ time against the paper's real-robot range (Fig. 22), a foot's trajectory against
 reference and, for a run, the learning curve. ``--video PATH`` renders the first policy's first
 episode (:class:`VideoRecorder`, ``irondog.render``) and ``--export-servo CSV`` writes its 50 Hz
 servo command stream (:class:`ServoLog`, ``irondog.hardware``). The optional dependencies these
-need are checked before the rollout, and ``--json`` is written as soon as the metrics are known
-(then again with the video and servo-export entries).
+need are checked before the rollout; ``--json`` is written as soon as the metrics are known, then
+the servo stream, the plots and last the video (the JSON updated with each entry).
 
 Hooks: :func:`rollout` takes ``observers`` (see :class:`StepObserver`) that see every control
 step of the batch and the actions sent at it.
@@ -733,22 +733,6 @@ def main(args: Args) -> dict[str, Any]:
     }
     if args.json is not None:
         write_json(args.json, out)
-    if video is not None and args.video is not None:
-        from irondog.render import write_video
-
-        fps = max(1, round(1.0 / (rollouts[0].record.dt * args.video_every)))
-        args.video.parent.mkdir(parents=True, exist_ok=True)
-        write_video(video.frames, args.video, fps=fps)
-        out["video"] = {
-            "path": str(args.video),
-            "policy": rollouts[0].policy,
-            "episode_steps": int(rollouts[0].lengths[0]),
-            "frames": len(video.frames),
-            "every": args.video_every,
-            "fps": fps,
-            "size": [args.video_size[0], args.video_size[1]],
-        }
-        print(f"video: {len(video.frames)} frames at {fps} fps -> {args.video}")
     if servo is not None and args.export_servo is not None:
         dt = rollouts[0].record.dt
         args.export_servo.parent.mkdir(parents=True, exist_ok=True)
@@ -773,7 +757,7 @@ def main(args: Args) -> dict[str, Any]:
                     f"  {name}: {r['knee_clamped']} knee-range clamps, "
                     f"{r['pulse_clamped']} pulse-limit clamps"
                 )
-    if args.json is not None and ("video" in out or "servo_export" in out):
+    if args.json is not None and "servo_export" in out:
         write_json(args.json, out)
     if args.plots is not None:
         args.plots.mkdir(parents=True, exist_ok=True)
@@ -783,6 +767,24 @@ def main(args: Args) -> dict[str, Any]:
             if s != "trot":
                 run = _run_files(Path(s))[2]
                 plot_learning_curve(run, args.plots / f"learning_curve_{run.name}.png")
+    if video is not None and args.video is not None:
+        from irondog.render import write_video
+
+        fps = max(1, round(1.0 / (rollouts[0].record.dt * args.video_every)))
+        args.video.parent.mkdir(parents=True, exist_ok=True)
+        write_video(video.frames, args.video, fps=fps)
+        out["video"] = {
+            "path": str(args.video),
+            "policy": rollouts[0].policy,
+            "episode_steps": int(rollouts[0].lengths[0]),
+            "frames": len(video.frames),
+            "every": args.video_every,
+            "fps": fps,
+            "size": [args.video_size[0], args.video_size[1]],
+        }
+        print(f"video: {len(video.frames)} frames at {fps} fps -> {args.video}")
+    if args.json is not None and "video" in out:
+        write_json(args.json, out)
     return out
 
 
