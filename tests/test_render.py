@@ -153,12 +153,12 @@ def test_gymnasium_record_video(tmp_path: Path) -> None:
         env, str(folder), episode_trigger=lambda ep: True, disable_logger=True
     )
     env.reset(seed=0)
-    frame = env.render()
+    frame: object = env.render()
     assert isinstance(frame, np.ndarray) and frame.shape == (360, 480, 3)
     done = False
     while not done:
         _, _, term, trunc, _ = env.step(env.action_space.sample())
         done = bool(term or trunc)
-    env.close()  # type: ignore[no-untyped-call]
+    env.close()  # type: ignore[no-untyped-call, unused-ignore]
     videos = list(folder.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 0
