@@ -12,6 +12,7 @@ pub mod sensors;
 pub mod servo;
 pub mod task;
 pub mod terrain;
+pub mod tree;
 pub mod world;
 
 pub use batch::BatchSim;

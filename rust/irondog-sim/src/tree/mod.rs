@@ -1,0 +1,24 @@
+//! `tree`: the project's own reduced-coordinate dynamics of the robot (a floating trunk with
+//! four revolute legs), in f64 with fixed sizes: the spatial algebra, the tree, forward
+//! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature.
+//!
+//! It has no contacts, servos or world yet; `docs/tree_engine.md` says what is built, tested
+//! and measured, and what remains.
+#![allow(
+    clippy::needless_range_loop,
+    reason = "the algorithms index bodies, joints and DoFs as Featherstone writes them"
+)]
+
+pub mod aba;
+pub mod armature;
+pub mod crba;
+pub mod kinematics;
+pub mod ltdl;
+pub mod model;
+pub mod rnea;
+pub mod spatial;
+
+pub use armature::ArmatureTerms;
+pub use kinematics::Kinematics;
+pub use ltdl::Ltdl;
+pub use model::{NQ, NV, TreeModel, TreeParams};
