@@ -35,8 +35,9 @@ from irondog.envs import TERRAINS, TrotVectorEnv
 
 
 def _row(info: dict[str, Any], key: str, done: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
-    """``info[key]`` per env, taking a finished env's value from ``final_info`` (the vector env's
-    same-step autoreset masks the finished env's row of ``info`` and puts it there)."""
+    """``info[key]`` per env, taking a finished env's value from ``final_info`` when there is one
+    (with ``AutoresetMode.SAME_STEP`` the finished env's row of ``info`` is masked and its last
+    info is there; with ``NEXT_STEP``, the default, ``info`` itself holds it)."""
     value = np.asarray(info[key], dtype=np.float64).copy()
     final = info.get("final_info")
     if final is not None and key in final:
