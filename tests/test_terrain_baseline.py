@@ -33,7 +33,7 @@ def _single_episode(terrain: str, seed: int) -> tuple[bool, int, float, float]:
 
 
 def test_figures_match_single_env_episodes() -> None:
-    # tilt: every episode ends early, so the finished envs' rows come from final_info.
+    # tilt: every episode ends early, at a different step: the finished envs must drop out.
     got = terrain_baseline.run_terrain("tilt", 3, seed=7, num_threads=1)
     eps = [_single_episode("tilt", 7 + i) for i in range(3)]
     assert got["episodes"] == 3
