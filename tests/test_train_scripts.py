@@ -20,7 +20,7 @@ import numpy.typing as npt
 import pytest
 import yaml
 
-import irondog
+import irondog.envs
 
 TRAIN = Path(__file__).resolve().parent.parent / "train"
 sys.path.insert(0, str(TRAIN))
@@ -676,7 +676,7 @@ def test_scenario_time_limit_has_one_source(tmp_path: Path) -> None:
         == irondog.make_robot(tmp_path / "limits.toml").config_toml()
     )
     shipped = common.scenario_kwargs({})
-    assert shipped["max_episode_steps"] == common.episode_limit(irondog.make_robot())
+    assert shipped["max_episode_steps"] == irondog.envs.episode_limit(irondog.make_robot())
     assert (shipped["action_mode"], shipped["terrain"], shipped["gait"]) == (
         "residual_foot",
         "flat",

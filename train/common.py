@@ -24,8 +24,8 @@ with extra_hint("train", "the train/ scripts"):
     import yaml
 
 import irondog
-from irondog.envs import ACTION_MODES, GAITS, TERRAINS
-from irondog.robot import Robot, valid_config_keys
+from irondog.envs import ACTION_MODES, GAITS, TERRAINS, episode_limit
+from irondog.robot import valid_config_keys
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_HYPERPARAMS = HERE / "hyperparams" / "ppo.yml"
@@ -110,11 +110,6 @@ def flatten_toml(path: str | Path) -> dict[str, Any]:
 
     walk("", table)
     return out
-
-
-def episode_limit(robot: Robot) -> int:
-    """The robot config's ``task.max_episode_steps``."""
-    return int(tomllib.loads(robot.config_toml())["task"]["max_episode_steps"])
 
 
 def _config_dict(config: Any, base_dir: Path | None) -> dict[str, Any]:

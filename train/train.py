@@ -412,7 +412,9 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     torch.set_num_threads(args.torch_threads)
     hp = p.hyperparams
     seed = session_seed(p.seed, p.session)
-    env = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **p.env_kwargs)
+    # The time limit is the config's task.max_episode_steps (env_kwargs echoes it).
+    kw = {k: v for k, v in p.env_kwargs.items() if k != "max_episode_steps"}
+    env = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **kw)
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:
         gamma = float(hp.get("gamma", 0.99))  # PPO's default
