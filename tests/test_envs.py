@@ -599,6 +599,20 @@ def test_bad_arguments_raise_value_errors(kwargs: dict[str, Any], message: str) 
         TrotVectorEnv(2, **kwargs)
 
 
+def test_more_threads_than_cores_is_a_config_error() -> None:
+    from irondog.sb3 import IronDogVecEnv
+
+    cores = _native.BatchSim.max_threads()
+    message = rf"^num_threads: expected 0 \(all cores\) or at most the {cores} cores .*got 1000$"
+    for make in (
+        lambda: TrotEnv(num_threads=1000),
+        lambda: TrotVectorEnv(2, num_threads=1000),
+        lambda: IronDogVecEnv(2, num_threads=1000),
+    ):
+        with pytest.raises(irondog.ConfigError, match=message):
+            make()
+
+
 @pytest.mark.parametrize("num_envs", [0, -3, True, 2.0])
 def test_bad_num_envs(num_envs: Any) -> None:
     with pytest.raises(ValueError, match=r"^num_envs: expected an integer >= 1, got "):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import numpy.typing as npt
 import pytest
@@ -176,3 +178,20 @@ def test_bad_constructor_arguments(kw: dict[str, object], message: str) -> None:
 def test_step_before_reset_raises() -> None:
     with pytest.raises(ValueError, match="never reset"):
         make(1).step(np.zeros((1, 12), np.float32))
+
+
+def test_more_threads_than_cores_is_a_config_error() -> None:
+    """An absurd thread count is refused at construction, naming the machine's cores; up to
+    that many is accepted."""
+    cores = _native.BatchSim.max_threads()
+    assert 1 <= cores <= (os.cpu_count() or cores)
+    message = (
+        rf"^num_threads: expected 0 \(all cores\) or at most the {cores} cores this machine has "
+        rf"\(.*\), got {cores + 1}$"
+    )
+    with pytest.raises(irondog.ConfigError, match=message):
+        make(1, num_threads=cores + 1)
+    with pytest.raises(irondog.ConfigError, match=r"cores this machine has .*got 1000$"):
+        make(2, num_threads=1000)
+    assert make(1, num_threads=cores).num_threads == cores
+    assert 1 <= make(1, num_threads=0).num_threads

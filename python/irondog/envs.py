@@ -778,7 +778,9 @@ def _doc(vector: bool) -> str:
             "(``np_random(s + i)``), independent of N and threads.\n"
         )
         info_text = (
-            "``info`` is a dict of (N,) arrays with the ``_<key>`` masks of Gymnasium's vector "
+            "``reset`` also takes, as Gymnasium's vector envs do, a list of N seeds (one per "
+            "env) and ``options={'reset_mask': mask}``. ``info`` is a dict of (N,) arrays "
+            "(float64, bool, int64) with the ``_<key>`` masks of Gymnasium's vector "
             "convention; rewards are float64 (N,), flags bool (N,)."
         )
         threads_default = "0"
@@ -836,10 +838,12 @@ Weights are the shipped config's ``task.reward.scales`` (change them with ``conf
 ## Starting State
 The robot stands in the Table 5 pose (femur ±45°, tibia 90°) on the ground, each joint offset by
 uniform noise in ±0.02 rad, at rest. The episode's seed draws the velocity command uniformly from
-``task.commands`` (shipped: vx {cmd["vx"]} m/s, vy {cmd["vy"]} m/s, yaw rate {cmd["yaw_rate"]}
-rad/s), the IMU and encoder biases (``task.sensors``), the domain randomization
-(``task.randomization``, off in the shipped config) and, for ``terrain="rough"``, the
-heightfield. The heading hold (``task.commands.heading_stiffness`` = {hold} 1/s; 0 turns it
+the ``task.commands`` ranges; each range left unset (all are in the shipped config) is the
+gait's default command (``gait.<pattern>.default_vx``: trot 0.2, pace 0.15, creep 0.05 m/s
+straight ahead; ``stand`` zero), and a range beyond the gait's limits is a ``ConfigError`` at
+construction. It also draws the IMU and encoder biases (``task.sensors``), the domain
+randomization (``task.randomization``, off in the shipped config) and, for ``terrain="rough"``,
+the heightfield. The heading hold (``task.commands.heading_stiffness`` = {hold} 1/s; 0 turns it
 off) then steers the yaw-rate command every step: the sampled yaw rate plus the gain times the
 heading error (the start heading advanced by the sampled yaw rate, minus the trunk's yaw),
 within the gait's largest yaw rate, as legged_gym's heading commands do. The command in the
@@ -852,12 +856,16 @@ The robot falls (its trunk centre is less than ``task.termination.min_height`` =
 ``task.termination.max_tilt`` = {_fmt(float(term["max_tilt"]))} rad), or the simulation becomes
 numerically unstable (``info['sim_unstable']``, a zero observation and reward).
 ### Truncation
-After ``max_episode_steps`` control steps (shipped: {limit}, i.e. {_fmt(limit * dt)} s), counted
-in Rust. ``irondog/Trot-v0`` is registered without a Gymnasium ``TimeLimit``. Note that
-``gymnasium.make(..., max_episode_steps=n)`` is consumed by Gymnasium itself (it adds a
-``TimeLimit(n)`` and does not reach the env, which keeps its own limit); set the env's limit with
-``config={{"task.max_episode_steps": n}}``, or with ``max_episode_steps`` in ``make_vec`` with
-the vector entry point or when constructing the class directly.
+After ``max_episode_steps`` control steps, counted in Rust: the config's
+``task.max_episode_steps`` (shipped: {limit}, i.e. {_fmt(limit * dt)} s), which the
+``max_episode_steps`` argument overrides when given (the same rule in
+:class:`irondog.sb3.IronDogVecEnv`). ``irondog/Trot-v0`` is registered without a Gymnasium
+``TimeLimit``, and ``spec.max_episode_steps`` reports the env's own limit. Note that
+``gymnasium.make(..., max_episode_steps=n)`` is consumed by Gymnasium itself: it adds a
+``TimeLimit(n)`` on top and does not reach the env, which keeps its own limit, so the episode
+ends at the smaller of the two; set the env's limit with
+``config={{"task.max_episode_steps": n}}`` in ``make``, or with ``max_episode_steps`` in
+``make_vec`` with the vector entry point or when constructing the class directly.
 {autoreset}
 ## Arguments
 ``gymnasium.make("irondog/Trot-v0", **kw)``, ``gymnasium.make_vec("irondog/Trot-v0",
@@ -872,7 +880,11 @@ stream, so episodes differ yet are reproducible after a seeded reset. ``reset`` 
 ``info``. {info_text} Step ``info`` keys: {", ".join(f"``{k}``" for k in INFO_KEYS)}.
 
 ## Version History
-* v0: initial version.
+* v0: initial version. Since then (same id, the task unchanged): the vector env's
+  ``autoreset_mode`` (``NEXT_STEP`` by default, as ``SyncVectorEnv``; before, ``SAME_STEP``
+  only), seed lists and list reset masks, vector info dtypes and all-False keys as
+  ``SyncVectorEnv``'s, and ``max_episode_steps`` overriding a config dict's key instead of
+  having to agree with it.
 """
 
 

@@ -182,6 +182,12 @@ fn fill<T: numpy::Element + Copy, D: numpy::ndarray::Dimension>(
     Ok(())
 }
 
+/// The cores this process may run on (`std::thread::available_parallelism`, which honours the
+/// CPU affinity and cgroup quotas); 1 if the platform cannot tell.
+fn machine_cores() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get())
+}
+
 fn never_reset() -> Error {
     argument(
         "BatchSim",
@@ -336,9 +342,9 @@ impl BatchSim {
 
 #[pymethods]
 impl BatchSim {
-    /// `num_envs` episodes of `robot`; `num_threads` 0 means all cores; `gait` is the
-    /// baseline's pattern; `joint_noise` bounds the initial joint-angle noise (rad). Call
-    /// `reset` first.
+    /// `num_envs` episodes of `robot`; `num_threads` 0 means all cores, and more threads than
+    /// the machine's cores (`max_threads()`) is a `ConfigError`; `gait` is the baseline's
+    /// pattern; `joint_noise` bounds the initial joint-angle noise (rad). Call `reset` first.
     #[new]
     #[pyo3(signature = (
         robot, num_envs, action_mode="residual_foot", terrain="flat", num_threads=0,
@@ -361,6 +367,17 @@ impl BatchSim {
             .ok_or_else(|| argument("num_envs", ">= 1", num_envs.to_string()))?;
         let threads = usize::try_from(num_threads)
             .map_err(|_| argument("num_threads", ">= 0", num_threads.to_string()))?;
+        let cores = machine_cores();
+        if threads > cores {
+            return Err(Error::Config {
+                arg: "num_threads".to_string(),
+                expected: format!(
+                    "0 (all cores) or at most the {cores} cores this machine has (more threads \
+                     than cores only compete for them)"
+                ),
+                got: num_threads.to_string(),
+            });
+        }
         let opts = EnvOptions {
             action_mode: ActionMode::from_name(action_mode)?,
             terrain: TerrainKind::from_name(terrain)?,
@@ -448,6 +465,12 @@ impl BatchSim {
     #[getter]
     fn num_threads(&self) -> usize {
         self.sim.num_threads()
+    }
+
+    /// The cores this process may run on: the largest `num_threads` accepted.
+    #[staticmethod]
+    fn max_threads() -> usize {
+        machine_cores()
     }
 
     /// The observation length per env.

@@ -23,6 +23,17 @@ pub enum Error {
         /// What was given.
         got: String,
     },
+    /// A setting that the machine or the config cannot honour: name, expected, got (raised as
+    /// `ConfigError`).
+    #[error("{arg}: expected {expected}, got {got}")]
+    Config {
+        /// The setting's name.
+        arg: String,
+        /// What was expected.
+        expected: String,
+        /// What was given.
+        got: String,
+    },
     /// One element of a vectorized call failed.
     #[error("{arg}[{index}]: {source}")]
     Element {
@@ -72,6 +83,7 @@ impl From<Error> for PyErr {
             Error::Core(ref core) => raise(class_name(core), e.to_string()),
             Error::Element { ref source, .. } => raise(class_name(source), e.to_string()),
             Error::Argument { .. } => raise("ArgumentError", e.to_string()),
+            Error::Config { .. } => raise("ConfigError", e.to_string()),
             Error::Sim(irondog_sim::Error::Core(ref core)) => {
                 raise(class_name(core), e.to_string())
             }
