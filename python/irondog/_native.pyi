@@ -38,6 +38,10 @@ __all__ = [
     "standing_feet",
     "transmission_angles",
     "transmission_ratio",
+    "tree_bias",
+    "tree_forward_dynamics",
+    "tree_inverse_dynamics",
+    "tree_mass_matrix",
 ]
 
 __version__: str
@@ -97,6 +101,17 @@ def knee_femur_partial(robot: Robot, femur: _F64, servo: _F64) -> _F64: ...
 def transmission_angles(robot: Robot, femur: _F64, servo: _F64) -> _F64: ...
 def linkage_points(robot: Robot, femur: float, servo: float) -> dict[str, list[float]]: ...
 def knee_range(robot: Robot) -> list[float]: ...
+
+# tree dynamics at one state: q (19,) = (trunk xyz, quaternion wxyz, 12 joints); v, a, tau (18,)
+# = (trunk body-frame linear, angular, 12 joints); armature (kg·m²), 0 for none
+def tree_mass_matrix(robot: Robot, q: npt.ArrayLike, armature: float = 0.0) -> _F64: ...
+def tree_bias(robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, armature: float = 0.0) -> _F64: ...
+def tree_inverse_dynamics(
+    robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, a: npt.ArrayLike, armature: float = 0.0
+) -> _F64: ...
+def tree_forward_dynamics(
+    robot: Robot, q: npt.ArrayLike, v: npt.ArrayLike, tau: npt.ArrayLike, armature: float = 0.0
+) -> _F64: ...
 
 # batch simulation: outputs are arrays owned by the object, overwritten in place by
 # reset/reset_subset/step (copy to keep a value past the next call)

@@ -7,6 +7,7 @@ mod gait;
 mod kinematics;
 mod robot;
 mod sixbar;
+mod tree;
 
 use pyo3::prelude::*;
 
@@ -32,5 +33,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gait::register(m)?;
     sixbar::register(m)?;
     batch::register(m)?;
+    tree::register(m)?;
     Ok(())
 }
