@@ -105,6 +105,14 @@ def test_make_vec_vector_entry_point_and_default_mode() -> None:
             assert made.unwrapped.autoreset_mode is mode
 
 
+def test_balance_vector_env_takes_the_autoreset_mode() -> None:
+    from irondog.balance import BalanceVectorEnv
+
+    assert BalanceVectorEnv(2, num_threads=1).autoreset_mode is AutoresetMode.NEXT_STEP
+    same = BalanceVectorEnv(2, num_threads=1, autoreset_mode="SameStep")
+    assert same.metadata["autoreset_mode"] is AutoresetMode.SAME_STEP
+
+
 @pytest.mark.parametrize("bad", ["next_step", "NEXT_STEP", 1, None])
 def test_bad_autoreset_mode(bad: Any) -> None:
     with pytest.raises(

@@ -893,6 +893,7 @@ TrotVectorEnv.__doc__ = _doc(vector=True)
 
 __all__ = [
     "ACTION_MODES",
+    "AUTORESET_MODES",
     "GAITS",
     "INFO_KEYS",
     "RENDER_MODES",
@@ -900,4 +901,6 @@ __all__ = [
     "TERRAINS",
     "TrotEnv",
     "TrotVectorEnv",
+    "episode_limit",
+    "robot_with_limit",
 ]
