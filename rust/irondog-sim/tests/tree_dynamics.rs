@@ -421,7 +421,7 @@ fn conservation(armature: Option<f64>, seconds: f64, dt: f64) -> (f64, f64) {
         let stand = t.standing_q(&robot, 0.2);
         q[7..].copy_from_slice(&stand[7..]);
         for x in &mut v {
-            *x *= 0.02;
+            *x *= 0.005;
         }
     } else {
         for x in &mut v {
