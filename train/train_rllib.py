@@ -67,7 +67,7 @@ CURVE_FIELDS = (
 """Columns of ``learning_curve.csv``, one row per iteration: the lifetime env steps, RLlib's
 return and length means over its last 100 episodes, the episodes that ended in the iteration and
 the fractions of them ended by a fall or an unstable simulation, the iteration's sampling and
-learner-update times (s) and the run's wall time."""
+learner-update times (s; ``irondog.rllib.report_iteration_timers``) and the run's wall time."""
 
 INT_KEYS = (
     "n_timesteps",
@@ -284,7 +284,15 @@ def _resume_plan(args: Args, run_dir: Path) -> Plan:
 def plan(args: Args) -> Plan:
     """Check ``args`` and resolve the run (raises ``ValueError`` or ``irondog.ConfigError``)."""
     _check_args(args)
-    return _new_plan(args) if args.resume is None else _resume_plan(args, args.resume)
+    p = _new_plan(args) if args.resume is None else _resume_plan(args, args.resume)
+    runners = int(p.hyperparams.get("num_env_runners", 1))
+    if args.address is None and runners > args.num_cpus:
+        # Each runner is an actor asking for 1 CPU: more than the local Ray has would wait forever.
+        raise ValueError(
+            f"num_env_runners: expected at most --num-cpus ({args.num_cpus}) on a local Ray "
+            f"(1 CPU per runner), got {runners}"
+        )
+    return p
 
 
 def _default_run_dir(seed: int) -> Path:
@@ -327,12 +335,10 @@ def start_ray(address: str | None, num_cpus: int, verbose: int) -> bool:
     return True
 
 
-def _iteration_times(result: dict[str, Any]) -> tuple[float, float]:
-    """The sampling and learner-update times (s) of the iteration of ``result``."""
+def _iteration_times(result: dict[str, Any], keys: tuple[str, str]) -> tuple[float, float]:
+    """The sampling and learner-update times (s, ``keys``) of the iteration of ``result``."""
     timers = result.get("timers", {})
-    return float(timers.get("env_runner_sampling_timer", math.nan)), float(
-        timers.get("learner_update_timer", math.nan)
-    )
+    return float(timers.get(keys[0], math.nan)), float(timers.get(keys[1], math.nan))
 
 
 def _progress(total: int) -> Any:
@@ -381,6 +387,7 @@ def main(args: Args) -> dict[str, Any]:
         try:
             if p.session > 0:
                 algo.restore_from_path(str((run_dir / "checkpoint").resolve()))
+            rllib.report_iteration_timers(algo)
             summary = _train(args, p, algo, rllib)
         finally:
             algo.stop()
@@ -440,7 +447,7 @@ def _train(args: Args, p: Plan, algo: Any, rllib: Any) -> dict[str, Any]:
         runners = result.get("env_runners", {})
         counts = rllib.episode_counts(result)
         ended = counts["episodes"]
-        sample_s, learn_s = _iteration_times(result)
+        sample_s, learn_s = _iteration_times(result, rllib.ITERATION_TIMERS)
         row = {
             "iteration": iteration,
             "timesteps": new_steps,

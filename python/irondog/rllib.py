@@ -387,6 +387,19 @@ def _load_obs_filter(ckpt: Path) -> Any:
     return obs_filter
 
 
+ITERATION_TIMERS = ("env_runner_sampling_timer", "learner_update_timer")
+"""PPO's per-iteration timers (s) under ``result["timers"]``: sampling (all runners, in
+parallel) and the learner update."""
+
+
+def report_iteration_timers(algo: Any) -> None:
+    """Make ``algo.train()`` report :data:`ITERATION_TIMERS` of that iteration itself: RLlib
+    keeps them as an EMA with coefficient 0.01, which the first (slow, warm-up) iteration
+    dominates for a hundred iterations. Call after building (and after restoring) ``algo``."""
+    for key in ITERATION_TIMERS:
+        algo.metrics.log_value(("timers", key), 0.0, reduce="mean", window=1)
+
+
 def env_steps_sampled(result: Mapping[str, Any]) -> int:
     """The lifetime env steps of an ``Algorithm.train()`` result."""
     value = result.get(NUM_ENV_STEPS_SAMPLED_LIFETIME)
@@ -399,6 +412,7 @@ __all__ = [
     "ENV_NAME",
     "EPISODE_COUNTS",
     "HYPERPARAM_KEYS",
+    "ITERATION_TIMERS",
     "MODULE_ID",
     "CheckpointPolicy",
     "EpisodeEnds",
@@ -411,6 +425,7 @@ __all__ = [
     "is_run",
     "ppo_config",
     "register",
+    "report_iteration_timers",
     "run_files",
     "runner_seeds",
     "sub_env_seeds",
