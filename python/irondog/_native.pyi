@@ -20,6 +20,7 @@ __all__ = [
     "BatchSim",
     "Robot",
     "__version__",
+    "action_joint_targets",
     "bezier",
     "body_ik",
     "foot_targets",
@@ -101,6 +102,19 @@ def knee_femur_partial(robot: Robot, femur: _F64, servo: _F64) -> _F64: ...
 def transmission_angles(robot: Robot, femur: _F64, servo: _F64) -> _F64: ...
 def linkage_points(robot: Robot, femur: float, servo: float) -> dict[str, list[float]]: ...
 def knee_range(robot: Robot) -> list[float]: ...
+
+# the task's action mapping: joint targets (N, 12) and clamped legs (N,) of actions (N, 12) at
+# gait times t (N,) under one command, as the envs compute them
+def action_joint_targets(
+    robot: Robot,
+    actions: _F64,
+    t: _F64,
+    action_mode: str,
+    pattern: str,
+    vx: float,
+    vy: float,
+    yaw_rate: float,
+) -> tuple[_F64, npt.NDArray[np.int32]]: ...
 
 # tree dynamics at one state: q (19,) = (trunk xyz, quaternion wxyz, 12 joints); v, a, tau (18,)
 # = (trunk body-frame linear, angular, 12 joints); armature (kg·m²), 0 for none

@@ -7,6 +7,7 @@ mod gait;
 mod kinematics;
 mod robot;
 mod sixbar;
+mod task;
 mod tree;
 
 use pyo3::prelude::*;
@@ -33,6 +34,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     gait::register(m)?;
     sixbar::register(m)?;
     batch::register(m)?;
+    task::register(m)?;
     tree::register(m)?;
     Ok(())
 }
