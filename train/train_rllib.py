@@ -64,10 +64,12 @@ CURVE_FIELDS = (
     "learn_time_s",
     "wall_time_s",
 )
-"""Columns of ``learning_curve.csv``, one row per iteration: the lifetime env steps, RLlib's
-return and length means over its last 100 episodes, the episodes that ended in the iteration and
-the fractions of them ended by a fall or an unstable simulation, the iteration's sampling and
-learner-update times (s; ``irondog.rllib.report_iteration_timers``) and the run's wall time."""
+"""Columns of ``learning_curve.csv``, one row per iteration: the lifetime env steps; RLlib's
+return and length means over its last 100 ended episodes (RLlib reports them only for an
+iteration in which an episode ended; other rows repeat the previous values, NaN before the
+first); the episodes that ended in the iteration and the fractions of them ended by a fall or by
+an unstable simulation; the iteration's sampling and learner-update times (s,
+``irondog.rllib.report_iteration_timers``); and the run's wall time."""
 
 INT_KEYS = (
     "n_timesteps",
@@ -426,6 +428,11 @@ def _train(args: Args, p: Plan, algo: Any, rllib: Any) -> dict[str, Any]:
     start_steps = int(rows[-1]["timesteps"]) if rows else 0
     wall_offset = rows[-1]["wall_time_s"] if rows else 0.0
     iteration = int(rows[-1]["iteration"]) if rows else 0
+    # RLlib reports its windowed means only in iterations where an episode ended: keep the last.
+    means = {
+        "ep_rew_mean": rows[-1]["ep_rew_mean"] if rows else math.nan,
+        "ep_len_mean": rows[-1]["ep_len_mean"] if rows else math.nan,
+    }
     suffix = "" if p.session == 0 else f"_resume{start_steps}"
     write_yaml(run_dir / f"args{suffix}.yml", args_dump)
     (run_dir / f"cmd{suffix}.txt").write_text(shlex.join(sys.argv) + "\n", encoding="utf-8")
@@ -448,11 +455,16 @@ def _train(args: Args, p: Plan, algo: Any, rllib: Any) -> dict[str, Any]:
         counts = rllib.episode_counts(result)
         ended = counts["episodes"]
         sample_s, learn_s = _iteration_times(result, rllib.ITERATION_TIMERS)
+        for key, name in (
+            ("ep_rew_mean", "episode_return_mean"),
+            ("ep_len_mean", "episode_len_mean"),
+        ):
+            if name in runners:
+                means[key] = float(runners[name])
         row = {
             "iteration": iteration,
             "timesteps": new_steps,
-            "ep_rew_mean": float(runners.get("episode_return_mean", math.nan)),
-            "ep_len_mean": float(runners.get("episode_len_mean", math.nan)),
+            **means,
             "episodes": ended,
             "fall_fraction": counts["falls"] / ended if ended else math.nan,
             "unstable_fraction": counts["unstable"] / ended if ended else math.nan,
@@ -483,7 +495,6 @@ def _train(args: Args, p: Plan, algo: Any, rllib: Any) -> dict[str, Any]:
         run_dir / SEED_STATE,
         {"seed": p.seed, "sessions": p.session + 1, "last_session_seed": env_seed},
     )
-    runners = result.get("env_runners", {})
     trained = steps - start_steps
     return {
         "run_dir": str(run_dir),
@@ -492,8 +503,7 @@ def _train(args: Args, p: Plan, algo: Any, rllib: Any) -> dict[str, Any]:
         "iterations": iteration,
         "wall_time_s": wall,
         "steps_per_s": trained / wall if wall > 0 else 0.0,
-        "ep_rew_mean": float(runners.get("episode_return_mean", math.nan)),
-        "ep_len_mean": float(runners.get("episode_len_mean", math.nan)),
+        **means,
         "num_env_runners": int(hp.get("num_env_runners", 1)),
         "num_envs_per_env_runner": int(hp.get("num_envs_per_env_runner", 16)),
         "train_batch_size": int(hp.get("train_batch_size", 4096)),
