@@ -37,7 +37,11 @@ def test_extras_are_declared_with_their_packages() -> None:
     extras = _pyproject()["optional-dependencies"]
     assert isinstance(extras, dict)
     want = {
-        "train": {"stable-baselines3", "torch", "tyro", "pyyaml", "tensorboard", "tqdm", "rich"},
+        "train": {
+            *("stable-baselines3", "torch", "tyro", "pyyaml", "tensorboard", "tqdm", "rich"),
+            *("onnx", "onnxruntime", "onnxscript"),
+        },
+        "deploy": {"onnxruntime"},
         "render": {"pillow", "imageio", "imageio-ffmpeg"},
         "bench": {"mujoco"},
     }
@@ -142,6 +146,7 @@ def test_a_script_without_its_extra_says_which_to_install(
     [
         (["stable_baselines3"], "irondog.sb3", "train"),
         (["PIL"], "irondog.render", "render"),
+        (["onnxruntime"], "irondog.deploy", "deploy"),
     ],
 )
 def test_a_module_without_its_extra_says_which_to_install(

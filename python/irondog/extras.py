@@ -2,9 +2,10 @@
 names the extra to install when one of their modules is missing.
 
 ``pip install irondog`` brings numpy and gymnasium. The rest comes with an extra:
-``pip install "irondog[train]"`` for stable-baselines3 and the train/ scripts, ``[render]`` for
-:mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py), ``[plot]`` for matplotlib
-and ``[rllib]`` for Ray RLlib (:mod:`irondog.rllib`, train/train_rllib.py).
+``pip install "irondog[train]"`` for stable-baselines3 and the train/ scripts (ONNX export
+included), ``[deploy]`` for onnxruntime alone (:mod:`irondog.deploy` on the robot),
+``[render]`` for :mod:`irondog.render`, ``[bench]`` for MuJoCo (train/benchmark.py), ``[plot]``
+for matplotlib and ``[rllib]`` for Ray RLlib (:mod:`irondog.rllib`, train/train_rllib.py).
 """
 
 from __future__ import annotations
@@ -22,7 +23,11 @@ EXTRA_MODULES: dict[str, dict[str, str]] = {
         "tensorboard": "tensorboard",
         "tqdm": "tqdm",
         "rich": "rich",
+        "onnx": "onnx",
+        "onnxruntime": "onnxruntime",
+        "onnxscript": "onnxscript",
     },
+    "deploy": {"onnxruntime": "onnxruntime"},
     "render": {"PIL": "pillow", "imageio": "imageio", "imageio_ffmpeg": "imageio-ffmpeg"},
     "bench": {"mujoco": "mujoco"},
     "plot": {"matplotlib": "matplotlib"},
