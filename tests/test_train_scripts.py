@@ -460,8 +460,8 @@ def _set_flags(argv: list[str], values: dict[str, list[str]]) -> list[str]:
 
 
 def tiny(argv: list[str], index: int) -> list[str]:
-    """A README command on a tiny budget: few steps, envs and episodes, small frames, no
-    progress bar; a new run goes to ``runs/readme<index>``."""
+    """A README command on a tiny budget: few steps, envs, episodes and export checks, small
+    frames, no progress bar; a new run goes to ``runs/readme<index>``."""
     script = Path(argv[0]).name
     if script == "train.py" and "--resume" in argv:
         return [*_set_flags(argv, {"--total-timesteps": ["128"]}), "--no-progress-bar"]
@@ -475,6 +475,8 @@ def tiny(argv: list[str], index: int) -> list[str]:
         }
         small = ["--hyperparam", "n_steps=64", "--hyperparam", "batch_size=64"]
         return _set_flags(argv, values) + small + ["--no-progress-bar", "--no-tensorboard"]
+    if script == "export.py":
+        return _set_flags(argv, {"--samples": ["16"]})
     assert script == "evaluate.py", argv
     values = {"--episodes": ["2"], "--max-episode-steps": ["15"]}
     if "--video" in argv:
