@@ -128,4 +128,5 @@ def test_help() -> None:
         check=False,
     )
     assert out.returncode == 0, out.stderr
-    assert "--onnx" in out.stdout and "--json" in out.stdout and "RUN" in out.stdout
+    assert "--onnx" in out.stdout and "--json" in out.stdout
+    assert "[OPTIONS] RUN" in out.stdout

@@ -128,6 +128,11 @@ SCRIPT = (
         (["yaml"], ["train/evaluate.py", "--help"], "train"),
         (["torch"], ["train/train.py", "--total-timesteps", "64"], "train"),
         (["mujoco"], ["train/benchmark.py", "--help"], "bench"),
+        (
+            ["onnxscript"],
+            ["train/export.py", "results/run_main", "--onnx", "/nonexistent"],
+            "train",
+        ),
     ],
 )
 def test_a_script_without_its_extra_says_which_to_install(

@@ -31,7 +31,7 @@ from typing import Annotated, Any
 import numpy as np
 import numpy.typing as npt
 
-from irondog.extras import extra_hint
+from irondog.extras import extra_hint, require
 
 with extra_hint("train", "train/export.py"):
     import tyro
@@ -49,7 +49,7 @@ OPSET = 18
 class Args:
     """Export a run's deterministic policy, normalisation folded in, to ONNX."""
 
-    run: Annotated[Path, tyro.conf.Positional]
+    run: Annotated[Path, tyro.conf.Positional, tyro.conf.arg(metavar="RUN")]
     """A train/train.py run folder (model.zip, vecnormalize.pkl, config.yml) or one of its
     checkpoint zips (RUN/checkpoints/model_<k>_steps.zip)."""
     onnx: Path = Path("policy.onnx")
@@ -197,6 +197,15 @@ def check_observations(policy: RunPolicy, samples: int, seed: int) -> npt.NDArra
 
 def main(args: Args) -> dict[str, Any]:
     """Export ``args.run`` to ``args.onnx`` and check it; returns what ``--json`` writes."""
+    require(
+        "train",
+        "train/export.py",
+        "torch",
+        "stable_baselines3",
+        "onnx",
+        "onnxscript",
+        "onnxruntime",
+    )
     if args.samples < 1:
         raise ValueError(f"samples: expected ≥ 1, got {args.samples}")
     if not args.atol > 0.0:
