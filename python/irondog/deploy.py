@@ -92,6 +92,13 @@ OBS_SLICES: dict[str, slice] = _slices()
 SENSOR_FIELDS = ("imu_roll_pitch", "imu_gyro", "imu_accel", "servo_angle", "servo_velocity")
 """The observation's fields that are sensor readings (the rest is the controller's state)."""
 
+_BUILT = (*SENSOR_FIELDS, "prev_action", "gait_phase", "command")
+if sorted(OBS_FIELDS) != sorted(_BUILT):
+    raise ConfigError(
+        f"irondog.OBS_LAYOUT: expected the fields irondog.deploy builds {sorted(_BUILT)}, "
+        f"got {sorted(OBS_FIELDS)}"
+    )
+
 
 def _vector(name: str, value: npt.ArrayLike, size: int) -> FloatArray:
     arr = np.asarray(value)
@@ -280,9 +287,20 @@ class Controller:
         phase = _native.gait_phase(self.robot, np.array([self.time]), self.gait)[0]
         ang = 2.0 * np.pi * phase
         trig = np.stack([np.sin(ang), np.cos(ang)], axis=1).reshape(-1)
-        prev = self._prev_action.astype(np.float64)
-        parts: list[FloatArray] = [imu_v, angles, vel, prev, trig, np.asarray(self._command)]
-        return np.concatenate(parts).astype(np.float32)
+        fields: dict[str, FloatArray] = {
+            "imu_roll_pitch": imu_v[:2],
+            "imu_gyro": imu_v[2:5],
+            "imu_accel": imu_v[5:8],
+            "servo_angle": angles,
+            "servo_velocity": vel,
+            "prev_action": self._prev_action.astype(np.float64),
+            "gait_phase": trig,
+            "command": np.asarray(self._command),
+        }
+        obs = np.empty(_native.OBS_SIZE, dtype=np.float32)
+        for name, where in OBS_SLICES.items():
+            obs[where] = fields[name]
+        return obs
 
     def step(
         self,
