@@ -247,6 +247,9 @@ pub const STAND_LIMITS: PatternConfig = PatternConfig {
     max_vx: 0.0,
     max_vy: 0.0,
     max_yaw_rate: 0.0,
+    default_vx: 0.0,
+    default_vy: 0.0,
+    default_yaw_rate: 0.0,
 };
 
 impl Pattern {
@@ -379,6 +382,15 @@ pub struct PatternConfig {
     pub max_vy: f64,
     /// Largest |yaw_rate| accepted (rad/s). Default 0.5 trot, 0.4 pace, 0.13 creep.
     pub max_yaw_rate: f64,
+    /// The forward speed commanded when `task.commands.vx` is unset (m/s), within `max_vx`.
+    /// Default 0.2 trot, 0.15 pace, 0.05 creep (each walks at it: docs/scenarios.md).
+    pub default_vx: f64,
+    /// The lateral speed commanded when `task.commands.vy` is unset (m/s), within `max_vy`.
+    /// Default 0.
+    pub default_vy: f64,
+    /// The yaw rate commanded when `task.commands.yaw_rate` is unset (rad/s), within
+    /// `max_yaw_rate`. Default 0.
+    pub default_yaw_rate: f64,
 }
 
 /// The gait settings (the `[gait]` table).
@@ -423,6 +435,23 @@ impl PatternConfig {
                 v,
                 v >= 0.0,
                 "a finite number >= 0",
+            )?;
+        }
+        for (key, v, max_key, max) in [
+            ("default_vx", self.default_vx, "max_vx", self.max_vx),
+            ("default_vy", self.default_vy, "max_vy", self.max_vy),
+            (
+                "default_yaw_rate",
+                self.default_yaw_rate,
+                "max_yaw_rate",
+                self.max_yaw_rate,
+            ),
+        ] {
+            check_value(
+                &format!("gait.{name}.{key}"),
+                v,
+                v.abs() <= max,
+                &format!("within ± gait.{name}.{max_key} = {max}"),
             )?;
         }
         Ok(())
@@ -502,13 +531,19 @@ pub struct Gait {
     shape: [[f64; 2]; N_POINTS],
     neutral: [Vector3<f64>; 4],
     patterns: [PatternConfig; 3],
+    /// Per walking pattern, why its command limits do not fit `max_step` (if they do not):
+    /// reported when the pattern is used, so that a config change that breaks one pattern
+    /// does not stop the others.
+    unfit: [Option<Error>; 3],
     max_step: f64,
 }
 
 impl Gait {
     /// Build the gait of `preset` (`"default"` or `"paper"`) for a robot and a gait config.
-    /// Errors if the config is invalid, the preset unknown, or a pattern's command limits give
-    /// some leg a step longer than `max_step` (the limits are a box: its corners must fit).
+    /// Errors if the config is invalid or the preset unknown. A pattern whose command limits
+    /// give some leg a step longer than `max_step` (the limits are a box: its corners must
+    /// fit) is not an error here but whenever that pattern is used ([`Gait::check_pattern`]):
+    /// changing the robot's geometry for the trot need not refit the creep.
     pub fn new(model: &RobotModel, cfg: &GaitConfig, preset: &str) -> Result<Gait> {
         cfg.validate()?;
         let preset = Preset::from_name(preset)?;
@@ -527,46 +562,71 @@ impl Gait {
                 (paper_normalized(), neutral)
             }
         };
-        let gait = Gait {
+        let mut gait = Gait {
             preset,
             shape,
             neutral,
             patterns: [cfg.trot.clone(), cfg.pace.clone(), cfg.creep.clone()],
+            unfit: [None, None, None],
             max_step: cfg.max_step,
         };
-        for p in Pattern::ALL {
-            let lim = gait.limits(p);
-            for corner in 0..8 {
-                let sign = |bit: usize| if corner & (1 << bit) == 0 { 1.0 } else { -1.0 };
-                let cmd = Command::new(
-                    sign(0) * lim.max_vx,
-                    sign(1) * lim.max_vy,
-                    sign(2) * lim.max_yaw_rate,
-                );
-                for leg in Leg::ALL {
-                    let s = gait.step_unchecked(p, &cmd, leg);
-                    let len = s[0].hypot(s[1]);
-                    if len > cfg.max_step * (1.0 + 1e-12) {
-                        return Err(Error::InvalidValue {
-                            field: format!("gait.{}", p.name()),
-                            message: format!(
-                                "command limits (max_vx {} m/s, max_vy {} m/s, max_yaw_rate {} rad/s) give \
-                                 {leg} a step of {len:.4} m at the corner ({:+}, {:+}, {:+}), more than \
-                                 gait.max_step = {} m; lower the limits or the period",
-                                lim.max_vx,
-                                lim.max_vy,
-                                lim.max_yaw_rate,
-                                cmd.vx,
-                                cmd.vy,
-                                cmd.yaw_rate,
-                                cfg.max_step
-                            ),
-                        });
-                    }
+        for p in Pattern::WALKING {
+            gait.unfit[p as usize] = gait.corner_error(p);
+        }
+        Ok(gait)
+    }
+
+    /// Why `pattern`'s command limits do not fit `max_step`, if they do not: the first corner
+    /// of the limit box and the leg whose step is too long.
+    fn corner_error(&self, p: Pattern) -> Option<Error> {
+        let lim = self.limits(p);
+        for corner in 0..8 {
+            let sign = |bit: usize| if corner & (1 << bit) == 0 { 1.0 } else { -1.0 };
+            let cmd = Command::new(
+                sign(0) * lim.max_vx,
+                sign(1) * lim.max_vy,
+                sign(2) * lim.max_yaw_rate,
+            );
+            for leg in Leg::ALL {
+                let s = self.step_unchecked(p, &cmd, leg);
+                let len = s[0].hypot(s[1]);
+                if len > self.max_step * (1.0 + 1e-12) {
+                    let name = p.name();
+                    return Some(Error::InvalidValue {
+                        field: format!("gait.{name}"),
+                        message: format!(
+                            "does not fit this robot: the {name} command limits (max_vx {} m/s, \
+                             max_vy {} m/s, max_yaw_rate {} rad/s, stance {} s) give {leg} a step \
+                             of {len:.4} m at the corner ({:+}, {:+}, {:+}), more than \
+                             gait.max_step = {} m; lower gait.{name}.max_vx, max_vy, \
+                             max_yaw_rate or period, or raise gait.max_step",
+                            lim.max_vx,
+                            lim.max_vy,
+                            lim.max_yaw_rate,
+                            self.stance_duration(p),
+                            cmd.vx,
+                            cmd.vy,
+                            cmd.yaw_rate,
+                            self.max_step
+                        ),
+                    });
                 }
             }
         }
-        Ok(gait)
+        None
+    }
+
+    /// `Ok` if `pattern` can be used: its command limits keep every leg's step within
+    /// `max_step` (always for [`Pattern::Stand`]); else the error naming the pattern, the leg,
+    /// the corner command and the step.
+    pub fn check_pattern(&self, pattern: Pattern) -> Result<()> {
+        match pattern {
+            Pattern::Stand => Ok(()),
+            p => match &self.unfit[p as usize] {
+                Some(e) => Err(e.clone()),
+                None => Ok(()),
+            },
+        }
     }
 
     /// The gait of the model's own `[gait]` table.
@@ -647,8 +707,10 @@ impl Gait {
     }
 
     /// Check a command: finite and within the pattern's limits ([`Pattern::Stand`] ignores the
-    /// command, so only finiteness is checked).
+    /// command, so only finiteness is checked), and the pattern usable
+    /// ([`Gait::check_pattern`]).
     pub fn check_command(&self, pattern: Pattern, cmd: &Command) -> Result<()> {
+        self.check_pattern(pattern)?;
         let lim = self.limits(pattern);
         let p = pattern.name();
         let stand = pattern == Pattern::Stand;

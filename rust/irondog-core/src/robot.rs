@@ -4,8 +4,10 @@
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result, check_positive};
+use crate::error::{Error, Result, check_positive, check_value};
+use crate::gait::{Pattern, PatternConfig};
 use crate::names::Leg;
+use crate::task::CommandRanges;
 
 /// The shipped Iron Dog Mini config (`python/irondog/configs/iron_dog_mini.toml`).
 pub const DEFAULT_CONFIG_TOML: &str =
@@ -73,6 +75,21 @@ pub struct ServoConfig {
     pub no_load_speed: f64,
     /// Mass (kg). Default 0.080 (Table 2 actuator).
     pub mass: f64,
+    /// Proportional gain of the servo's position loop (N·m/rad). Default 100: full stall
+    /// torque at about 2° of error, a stiff digital servo. Not in the paper.
+    pub kp: f64,
+    /// Derivative gain (N·m·s/rad). Default 0.5 (damping ratio about 0.56 on the armature
+    /// alone). Not in the paper.
+    pub kd: f64,
+    /// Reflected rotor inertia on the output shaft (kg·m²). Default 2.0e-3: a 0.5 g·cm² coreless
+    /// rotor behind a 200:1 gearbox (rust/irondog-sim/src/servo.rs). Not in the paper.
+    pub armature: f64,
+    /// Command latency (control steps): a target sent at control step n acts from step
+    /// n + latency. Default 1 (20 ms). `task.randomization.latency` draws it per episode instead.
+    pub latency: u32,
+    /// Deadband (rad): position errors smaller than this give no proportional torque, larger
+    /// ones are reduced by it. Default 0 (off).
+    pub deadband: f64,
 }
 
 /// Joint ranges, in the joint convention of `JOINT_NAMES` (Table 5 zero and sign).
@@ -114,6 +131,15 @@ pub struct RobotConfig {
     /// The trot task: control rate, commands, actions, termination and reward.
     pub task: crate::task::TaskConfig,
 }
+
+/// Valid keys that the shipped config leaves unset (each has a meaning when absent; see its
+/// field's doc).
+pub const OPTIONAL_KEYS: [&str; 4] = [
+    "task.commands.vx",
+    "task.commands.vy",
+    "task.commands.yaw_rate",
+    "task.randomization.latency",
+];
 
 fn range(field: &str, r: [f64; 2]) -> Result<()> {
     if r.iter().all(|v| v.is_finite()) && r[0] < r[1] {
@@ -159,7 +185,7 @@ impl RobotConfig {
                 .map_err(|e: toml::de::Error| Error::ConfigParse {
                     message: e.to_string(),
                 })?;
-        let keys = dotted_keys(&base);
+        let keys = Self::valid_keys();
         if let Some(text) = partial_toml {
             let user: toml::Table =
                 text.parse()
@@ -174,12 +200,62 @@ impl RobotConfig {
         Self::from_table(base)
     }
 
-    /// Every valid dotted key of the config, e.g. `femur.length`.
+    /// Every valid dotted key of the config, e.g. `femur.length`: the shipped file's, then
+    /// [`OPTIONAL_KEYS`].
     pub fn valid_keys() -> Vec<String> {
-        DEFAULT_CONFIG_TOML
+        let mut keys = DEFAULT_CONFIG_TOML
             .parse::<toml::Table>()
             .map(|t| dotted_keys(&t))
-            .unwrap_or_default()
+            .unwrap_or_default();
+        keys.extend(OPTIONAL_KEYS.iter().map(|k| k.to_string()));
+        keys
+    }
+
+    /// The command ranges an env with gait `pattern` samples from: each `[task.commands]`
+    /// range, or the pattern's default command where it is unset (zero for
+    /// [`Pattern::Stand`]). Errors if a range lies outside the pattern's limits
+    /// (`gait.<pattern>.max_vx`, `max_vy`, `max_yaw_rate`), naming both keys and values.
+    pub fn command_ranges(&self, pattern: Pattern) -> Result<CommandRanges> {
+        let lim: &PatternConfig = self.gait.pattern(pattern);
+        let c = &self.task.commands;
+        let name = pattern.name();
+        let pick = |key: &str, set: Option<[f64; 2]>, default: f64, max_key: &str, max: f64| {
+            let Some(r) = set else {
+                return Ok([default, default]);
+            };
+            if r[0] >= -max && r[1] <= max {
+                return Ok(r);
+            }
+            let message = if pattern == Pattern::Stand {
+                format!(
+                    "[{}, {}] is not zero: gait `stand` holds the feet still and commands zero; \
+                     leave task.commands.{key} unset or set it to [0, 0]",
+                    r[0], r[1]
+                )
+            } else {
+                format!(
+                    "[{}, {}] exceeds `gait.{name}.{max_key}` {max}, the limit of the gait in use \
+                     (`{name}`): keep it within [{}, {max}], raise gait.{name}.{max_key}, or leave \
+                     task.commands.{key} unset for the gait's default ({default})",
+                    r[0], r[1], -max
+                )
+            };
+            Err(Error::InvalidValue {
+                field: format!("task.commands.{key}"),
+                message,
+            })
+        };
+        Ok(CommandRanges {
+            vx: pick("vx", c.vx, lim.default_vx, "max_vx", lim.max_vx)?,
+            vy: pick("vy", c.vy, lim.default_vy, "max_vy", lim.max_vy)?,
+            yaw_rate: pick(
+                "yaw_rate",
+                c.yaw_rate,
+                lim.default_yaw_rate,
+                "max_yaw_rate",
+                lim.max_yaw_rate,
+            )?,
+        })
     }
 
     fn from_table(table: toml::Table) -> Result<RobotConfig> {
@@ -218,6 +294,26 @@ impl RobotConfig {
         check_positive("servo.stall_torque", self.servo.stall_torque)?;
         check_positive("servo.no_load_speed", self.servo.no_load_speed)?;
         check_positive("servo.mass", self.servo.mass)?;
+        let sv = &self.servo;
+        for (key, v, unit) in [
+            ("kp", sv.kp, "N·m/rad"),
+            ("kd", sv.kd, "N·m·s/rad"),
+            ("armature", sv.armature, "kg·m²"),
+            ("deadband", sv.deadband, "rad"),
+        ] {
+            check_value(
+                &format!("servo.{key}"),
+                v,
+                v >= 0.0,
+                &format!("a finite number >= 0 ({unit})"),
+            )?;
+        }
+        check_value(
+            "servo.latency",
+            f64::from(sv.latency),
+            sv.latency <= 10,
+            "at most 10 control steps",
+        )?;
         range("limits.coxa", self.limits.coxa)?;
         range("limits.femur", self.limits.femur)?;
         range("limits.tibia", self.limits.tibia)?;
@@ -264,12 +360,28 @@ fn unknown(key: &str, valid: &[String]) -> Error {
     }
 }
 
-/// The `n` valid keys closest to `key` by edit distance (ties keep file order).
+/// The `n` valid keys closest to `key`: first those under the longest table path that `key`
+/// shares with valid keys (`task` and `task.comands.vx` both look under `task.`), then the
+/// rest; each group by edit distance (ties keep file order).
 pub fn closest(key: &str, valid: &[String], n: usize) -> Vec<String> {
-    let mut scored: Vec<(usize, &String)> =
-        valid.iter().map(|v| (levenshtein(key, v), v)).collect();
-    scored.sort_by_key(|(d, _)| *d);
-    scored.into_iter().take(n).map(|(_, v)| v.clone()).collect()
+    let parts: Vec<&str> = key.split('.').collect();
+    let prefix = (1..=parts.len())
+        .rev()
+        .map(|d| format!("{}.", parts[..d].join(".")))
+        .find(|p| valid.iter().any(|v| v.starts_with(p.as_str())));
+    let mut scored: Vec<(bool, usize, &String)> = valid
+        .iter()
+        .map(|v| {
+            let outside = prefix.as_ref().is_none_or(|p| !v.starts_with(p.as_str()));
+            (outside, levenshtein(key, v), v)
+        })
+        .collect();
+    scored.sort_by_key(|(outside, d, _)| (*outside, *d));
+    scored
+        .into_iter()
+        .take(n)
+        .map(|(_, _, v)| v.clone())
+        .collect()
 }
 
 fn levenshtein(a: &str, b: &str) -> usize {
@@ -302,6 +414,9 @@ fn merge(base: &mut toml::Table, user: toml::Table, prefix: &str, valid: &[Strin
                 });
             }
             (Some(slot), v) => *slot = v,
+            (None, v) if OPTIONAL_KEYS.contains(&key.as_str()) => {
+                base.insert(k, v);
+            }
             (None, _) => return Err(unknown(&key, valid)),
         }
     }
@@ -327,6 +442,10 @@ fn set_dotted(
     match table.get_mut(leaf) {
         Some(slot) if !slot.is_table() => {
             *slot = value;
+            Ok(())
+        }
+        None if OPTIONAL_KEYS.contains(&key) => {
+            table.insert(leaf.to_string(), value);
             Ok(())
         }
         _ => Err(unknown(key, valid)),

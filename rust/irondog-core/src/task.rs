@@ -160,21 +160,40 @@ pub struct RewardConfig {
 }
 
 /// The command ranges sampled per episode (the `[task.commands]` table), uniform in each range.
+/// A range left unset is the gait's default command for that component (`[gait.<pattern>]`
+/// `default_vx`, `default_vy`, `default_yaw_rate`; zero for `stand`), so every gait works
+/// without settings; a range set outside the limits of the gait in use is a config error when
+/// the env is built ([`crate::RobotConfig::command_ranges`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CommandConfig {
-    /// Forward speed range [min, max] (m/s). Default [0.2, 0.2].
-    pub vx: [f64; 2],
-    /// Lateral speed range [min, max] (m/s). Default [0, 0].
-    pub vy: [f64; 2],
-    /// Yaw rate range [min, max] (rad/s). Default [0, 0].
-    pub yaw_rate: [f64; 2],
+    /// Forward speed range [min, max] (m/s). Default unset: the gait's `default_vx` (trot 0.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vx: Option<[f64; 2]>,
+    /// Lateral speed range [min, max] (m/s). Default unset: the gait's `default_vy` (0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vy: Option<[f64; 2]>,
+    /// Yaw rate range [min, max] (rad/s). Default unset: the gait's `default_yaw_rate` (0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_rate: Option<[f64; 2]>,
     /// Heading hold gain k (1/s). Each control step the yaw-rate command becomes the sampled
     /// yaw rate plus k times the heading error (the start heading advanced by the sampled yaw
     /// rate, minus the trunk's yaw), within the gait's `max_yaw_rate`: the heading command of
     /// legged_gym and Isaac Lab's velocity commands. 0 keeps the sampled yaw rate throughout.
     /// Default 1.0.
     pub heading_stiffness: f64,
+}
+
+/// The command ranges an env samples from: `[task.commands]` with its unset ranges filled in
+/// from the gait in use, checked against that gait's limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandRanges {
+    /// Forward speed range [min, max] (m/s).
+    pub vx: [f64; 2],
+    /// Lateral speed range [min, max] (m/s).
+    pub vy: [f64; 2],
+    /// Yaw rate range [min, max] (rad/s).
+    pub yaw_rate: [f64; 2],
 }
 
 /// How actions map to targets (the `[task.action]` table).
@@ -259,8 +278,19 @@ pub struct RandomizationConfig {
     pub payload: f64,
     /// Each servo's stall torque is scaled by 1 + u, u uniform in ± this (fraction). Default 0.
     pub servo_strength: f64,
-    /// Command latency range [min, max] in control steps. Default [1, 1].
-    pub latency: [u32; 2],
+    /// The servos' proportional gain `servo.kp` is scaled by 1 + u, u uniform in ± this, one
+    /// draw per episode for all 12 (fraction). Default 0.
+    pub servo_kp: f64,
+    /// The servos' derivative gain `servo.kd` is scaled by 1 + u, u uniform in ± this, one draw
+    /// per episode for all 12 (fraction). Default 0.
+    pub servo_kd: f64,
+    /// The servos' armature `servo.armature` is scaled by 1 + u, u uniform in ± this, one draw
+    /// per episode for all 12 (fraction). Default 0.
+    pub servo_armature: f64,
+    /// Command latency range [min, max] in control steps, uniform over the whole numbers in
+    /// it. Default unset: `servo.latency` every episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latency: Option<[u32; 2]>,
     /// Pushes: the expected number per second (1/s), at uniformly random control steps.
     /// Default 0.
     pub push_rate: f64,
@@ -305,6 +335,14 @@ fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
     )
 }
 
+impl RandomizationConfig {
+    /// The latency range [min, max] (control steps): `latency`, or `[nominal, nominal]` when
+    /// it is unset (`nominal` is `servo.latency`).
+    pub fn latency_range(&self, nominal: u32) -> [u32; 2] {
+        self.latency.unwrap_or([nominal, nominal])
+    }
+}
+
 impl TaskConfig {
     /// Check every value.
     pub fn validate(&self) -> Result<()> {
@@ -326,9 +364,15 @@ impl TaskConfig {
             self.max_episode_steps >= 1,
             "at least 1",
         )?;
-        ordered("task.commands.vx", self.commands.vx)?;
-        ordered("task.commands.vy", self.commands.vy)?;
-        ordered("task.commands.yaw_rate", self.commands.yaw_rate)?;
+        for (key, r) in [
+            ("vx", self.commands.vx),
+            ("vy", self.commands.vy),
+            ("yaw_rate", self.commands.yaw_rate),
+        ] {
+            if let Some(r) = r {
+                ordered(&format!("task.commands.{key}"), r)?;
+            }
+        }
         check_value(
             "task.commands.heading_stiffness",
             self.commands.heading_stiffness,
@@ -400,6 +444,9 @@ impl TaskConfig {
         for (key, v, hi) in [
             ("link_mass", r.link_mass, 0.9),
             ("servo_strength", r.servo_strength, 0.9),
+            ("servo_kp", r.servo_kp, 0.9),
+            ("servo_kd", r.servo_kd, 0.9),
+            ("servo_armature", r.servo_armature, 0.9),
             ("payload", r.payload, 20.0),
             ("push_rate", r.push_rate, 10.0),
             ("push_velocity", r.push_velocity, 5.0),
@@ -411,12 +458,14 @@ impl TaskConfig {
                 &format!("a number in [0, {hi}]"),
             )?;
         }
-        check_value(
-            "task.randomization.latency",
-            f64::from(r.latency[0]),
-            r.latency[0] <= r.latency[1] && r.latency[1] <= 10,
-            "[min, max] control steps with min <= max <= 10",
-        )?;
+        if let Some(lat) = r.latency {
+            check_value(
+                "task.randomization.latency",
+                f64::from(lat[0]),
+                lat[0] <= lat[1] && lat[1] <= 10,
+                "[min, max] control steps with min <= max <= 10",
+            )?;
+        }
         for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
             let key = name
                 .trim_start_matches("reward_")

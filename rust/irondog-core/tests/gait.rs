@@ -663,12 +663,45 @@ fn config_validation_names_the_field() {
     let mut c = base.clone();
     c.max_step = 0.0;
     assert_eq!(field_of(&c.validate().unwrap_err()), "gait.max_step");
-    // Limits whose corner step exceeds max_step are refused at build.
+    // Limits whose corner step exceeds max_step are refused when that pattern is used, and
+    // only then: the others stay usable.
     let mut c = base.clone();
     c.trot.max_vx = 0.6;
-    let e = Gait::new(&model(), &c, "default").unwrap_err();
+    let g = Gait::new(&model(), &c, "default").unwrap();
+    let e = g.check_pattern(Pattern::Trot).unwrap_err();
     assert_eq!(field_of(&e), "gait.trot");
     assert!(e.to_string().contains("gait.max_step"), "{e}");
+    let e = g
+        .foot_targets(0.1, Pattern::Trot, &Command::ZERO)
+        .unwrap_err();
+    assert_eq!(field_of(&e), "gait.trot");
+    for p in [Pattern::Pace, Pattern::Creep, Pattern::Stand] {
+        assert!(g.check_pattern(p).is_ok(), "{p}");
+        assert!(g.foot_targets(0.1, p, &Command::ZERO).is_ok(), "{p}");
+    }
+}
+
+/// A geometry change that makes one pattern's limits too wide blames that pattern when it is
+/// used, and does not stop the others: a wider coxa offset moves the feet outward, so the yaw
+/// rate's contribution to the creep's long-stance step grows past max_step first.
+#[test]
+fn a_geometry_change_blames_only_the_pattern_that_no_longer_fits() {
+    let cfg = RobotConfig::with_overrides(
+        None,
+        &[("legs.coxa_offset".to_string(), toml::Value::Float(0.1))],
+    )
+    .unwrap();
+    let m = RobotModel::new(cfg);
+    let g = Gait::from_model(&m, "default").unwrap();
+    assert!(g.check_pattern(Pattern::Trot).is_ok());
+    assert!(g.check_pattern(Pattern::Pace).is_ok());
+    let e = g.check_pattern(Pattern::Creep).unwrap_err();
+    assert_eq!(field_of(&e), "gait.creep");
+    let text = e.to_string();
+    assert!(
+        text.contains("creep command limits") && text.contains("gait.creep.max_vx"),
+        "{text}"
+    );
 }
 
 #[test]

@@ -147,3 +147,157 @@ fn the_knee_limits_must_fit_the_six_bar() {
     assert_eq!(field_of(e.clone()), "limits.tibia");
     assert!(e.to_string().contains("sixbar.knee_range"), "{e}");
 }
+
+fn suggestions_for(key: &str) -> Vec<String> {
+    match RobotConfig::with_overrides(None, &[(key.to_string(), toml::Value::Float(1.0))]) {
+        Err(Error::UnknownKey { suggestions, .. }) => suggestions,
+        other => panic!("{key}: expected UnknownKey, got {other:?}"),
+    }
+}
+
+#[test]
+fn suggestions_look_under_the_same_table_first() {
+    // A table name: its own keys, not the nearest short key elsewhere (`coxa.mass`).
+    let s = suggestions_for("task");
+    assert!(s.iter().all(|k| k.starts_with("task.")), "{s:?}");
+    let s = suggestions_for("task.comands.vx");
+    assert_eq!(s[0], "task.commands.vx", "{s:?}");
+    assert!(s.iter().all(|k| k.starts_with("task.")), "{s:?}");
+    let s = suggestions_for("servo.kpp");
+    assert_eq!(s[0], "servo.kp", "{s:?}");
+    // No shared table: the closest keys anywhere.
+    assert_eq!(suggestions_for("femr.mass")[0], "femur.mass");
+}
+
+#[test]
+fn optional_keys_are_unset_in_the_shipped_file_and_can_be_set() {
+    let c = RobotConfig::iron_dog_mini();
+    assert_eq!(
+        (
+            c.task.commands.vx,
+            c.task.commands.vy,
+            c.task.commands.yaw_rate
+        ),
+        (None, None, None)
+    );
+    assert_eq!(c.task.randomization.latency, None);
+    let keys = RobotConfig::valid_keys();
+    for k in irondog_core::robot::OPTIONAL_KEYS {
+        assert!(keys.iter().any(|x| x == k), "{k}");
+    }
+    let r = toml::Value::Array(vec![toml::Value::Float(0.05), toml::Value::Float(0.1)]);
+    let c = RobotConfig::with_overrides(None, &[("task.commands.vx".to_string(), r)]).unwrap();
+    assert_eq!(c.task.commands.vx, Some([0.05, 0.1]));
+    let c = RobotConfig::with_overrides(
+        Some("[task.commands]\nyaw_rate = [-0.1, 0.1]\n[task.randomization]\nlatency = [0, 2]\n"),
+        &[],
+    )
+    .unwrap();
+    assert_eq!(c.task.commands.yaw_rate, Some([-0.1, 0.1]));
+    assert_eq!(c.task.randomization.latency, Some([0, 2]));
+    // The config round-trips through its TOML, set or unset.
+    let text = toml::to_string(&c).unwrap();
+    assert_eq!(RobotConfig::from_toml_str(&text).unwrap(), c);
+    let text = toml::to_string(&RobotConfig::iron_dog_mini()).unwrap();
+    assert_eq!(
+        RobotConfig::from_toml_str(&text).unwrap(),
+        RobotConfig::iron_dog_mini()
+    );
+}
+
+#[test]
+fn command_ranges_default_per_gait_and_refuse_ranges_beyond_its_limits() {
+    use irondog_core::gait::Pattern;
+    let c = RobotConfig::iron_dog_mini();
+    for (p, vx) in [
+        (Pattern::Trot, 0.2),
+        (Pattern::Pace, 0.15),
+        (Pattern::Creep, 0.05),
+        (Pattern::Stand, 0.0),
+    ] {
+        let r = c.command_ranges(p).unwrap();
+        assert_eq!(
+            (r.vx, r.vy, r.yaw_rate),
+            ([vx, vx], [0.0; 2], [0.0; 2]),
+            "{p}"
+        );
+    }
+    let with = |key: &str, lo: f64, hi: f64| {
+        let v = toml::Value::Array(vec![toml::Value::Float(lo), toml::Value::Float(hi)]);
+        RobotConfig::with_overrides(None, &[(format!("task.commands.{key}"), v)]).unwrap()
+    };
+    let e = with("vx", 0.05, 0.2)
+        .command_ranges(Pattern::Pace)
+        .unwrap_err();
+    assert_eq!(field_of(e.clone()), "task.commands.vx");
+    assert!(
+        e.to_string()
+            .contains("`task.commands.vx` [0.05, 0.2] exceeds `gait.pace.max_vx` 0.15"),
+        "{e}"
+    );
+    // The same range fits the trot.
+    assert_eq!(
+        with("vx", 0.05, 0.2)
+            .command_ranges(Pattern::Trot)
+            .unwrap()
+            .vx,
+        [0.05, 0.2]
+    );
+    let e = with("vy", -0.2, 0.0)
+        .command_ranges(Pattern::Trot)
+        .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("`task.commands.vy` [-0.2, 0] exceeds `gait.trot.max_vy` 0.1"),
+        "{e}"
+    );
+    let e = with("yaw_rate", 0.0, 0.2)
+        .command_ranges(Pattern::Creep)
+        .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("`task.commands.yaw_rate` [0, 0.2] exceeds `gait.creep.max_yaw_rate` 0.13"),
+        "{e}"
+    );
+    let e = with("vx", 0.0, 0.1)
+        .command_ranges(Pattern::Stand)
+        .unwrap_err();
+    assert!(e.to_string().contains("stand"), "{e}");
+    assert!(with("vx", 0.0, 0.0).command_ranges(Pattern::Stand).is_ok());
+    // A default command beyond its own gait's limit is refused with the config.
+    let e = RobotConfig::with_overrides(
+        None,
+        &[("gait.creep.default_vx".to_string(), toml::Value::Float(0.1))],
+    )
+    .unwrap_err();
+    assert_eq!(field_of(e), "gait.creep.default_vx");
+}
+
+#[test]
+fn servo_calibration_keys_are_in_the_config() {
+    let s = RobotConfig::iron_dog_mini().servo;
+    assert_eq!(
+        (s.kp, s.kd, s.armature, s.latency, s.deadband),
+        (100.0, 0.5, 2.0e-3, 1, 0.0)
+    );
+    let c = RobotConfig::with_overrides(
+        None,
+        &[
+            ("servo.kp".to_string(), toml::Value::Float(60.0)),
+            ("servo.latency".to_string(), toml::Value::Integer(2)),
+        ],
+    )
+    .unwrap();
+    assert_eq!((c.servo.kp, c.servo.latency), (60.0, 2));
+    for (key, v) in [
+        ("servo.kp", toml::Value::Float(-1.0)),
+        ("servo.kd", toml::Value::Float(f64::NAN)),
+        ("servo.armature", toml::Value::Float(-1e-3)),
+        ("servo.deadband", toml::Value::Float(-0.1)),
+        ("servo.latency", toml::Value::Integer(11)),
+        ("task.randomization.servo_kp", toml::Value::Float(1.0)),
+    ] {
+        let e = RobotConfig::with_overrides(None, &[(key.to_string(), v)]).unwrap_err();
+        assert_eq!(field_of(e), key);
+    }
+}

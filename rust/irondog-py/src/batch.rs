@@ -641,6 +641,18 @@ impl BatchSim {
         rows(py, out, 3)
     }
 
+    /// Test hook: env `index`'s next step fails with an error that is not a blow-up (it must
+    /// raise `IronDogError`, not report `sim_unstable`).
+    fn _fail_next_step(&mut self, index: usize) -> Result<()> {
+        let n = self.sim.num_envs();
+        let env = self
+            .sim
+            .env_mut(index)
+            .ok_or_else(|| argument("index", format!("< {n}"), index.to_string()))?;
+        env.fail_next_step();
+        Ok(())
+    }
+
     /// Each env's gait time of its next step (s), (N,) float64 (a new array).
     fn gait_times<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_vec(py, self.sim.envs().iter().map(|e| e.time()).collect())

@@ -90,7 +90,9 @@ impl From<Error> for PyErr {
             Error::Sim(irondog_sim::Error::InvalidParameter { .. }) => {
                 raise("ArgumentError", e.to_string())
             }
-            Error::Sim(irondog_sim::Error::Unstable { .. }) => raise("IronDogError", e.to_string()),
+            Error::Sim(
+                irondog_sim::Error::Unstable { .. } | irondog_sim::Error::StepFailed { .. },
+            ) => raise("IronDogError", e.to_string()),
         }
     }
 }

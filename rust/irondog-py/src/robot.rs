@@ -29,6 +29,12 @@ impl Robot {
 }
 
 fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> Result<toml::Value> {
+    // numpy arrays and scalars: their Python equivalents (`tolist` gives lists of builtins, or
+    // a builtin for a scalar or a 0-d array), so that np.array([0.1, 0.2]) is a list and
+    // np.int64(5) an integer.
+    if v.get_type().module()?.to_cow()?.starts_with("numpy") && v.hasattr("tolist")? {
+        return to_toml(key, &v.call_method0("tolist")?);
+    }
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }
@@ -50,13 +56,13 @@ fn to_toml(key: &str, v: &Bound<'_, PyAny>) -> Result<toml::Value> {
                 .collect::<Result<_>>()?,
         ));
     }
-    // numpy scalars and other numbers
+    // other numbers (objects with __float__)
     if let Ok(f) = v.extract::<f64>() {
         return Ok(toml::Value::Float(f));
     }
     Err(Error::Argument {
         arg: format!("config[{key:?}]"),
-        expected: "a bool, int, float, str or list".to_string(),
+        expected: "a bool, int, float, str, list or numpy array".to_string(),
         got: v.get_type().name()?.to_string(),
     })
 }

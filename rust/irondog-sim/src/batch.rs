@@ -24,6 +24,8 @@ pub struct BatchSim {
     truncated: Vec<u8>,
     sim_unstable: Vec<u8>,
     infos: Vec<StepInfo>,
+    /// Per env, the error of its last step (none normally; preallocated, so no allocation).
+    failures: Vec<Option<Error>>,
 }
 
 fn bad(name: &str, message: String) -> Error {
@@ -31,6 +33,17 @@ fn bad(name: &str, message: String) -> Error {
         name: name.to_string(),
         message,
     }
+}
+
+/// One env's step on its chunks of the batch's buffers.
+fn step_one(e: &mut Env, a: &[f32], o: &mut [f32], t: &mut [f32]) -> Result<StepInfo> {
+    let a: &[f32; ACTION_SIZE] = a
+        .try_into()
+        .map_err(|_| bad("actions", "a chunk of 12".to_string()))?;
+    let t: &mut [f32; N_REWARD_TERMS] = t
+        .try_into()
+        .map_err(|_| bad("reward terms", "a chunk of 8".to_string()))?;
+    e.step(a, o, t)
 }
 
 impl BatchSim {
@@ -63,6 +76,7 @@ impl BatchSim {
             truncated: vec![0; num_envs],
             sim_unstable: vec![0; num_envs],
             infos: vec![StepInfo::default(); num_envs],
+            failures: vec![None; num_envs],
         })
     }
 
@@ -145,6 +159,7 @@ impl BatchSim {
             truncated,
             sim_unstable,
             infos,
+            ..
         } = self;
         pool.install(|| {
             envs.par_iter_mut()
@@ -173,7 +188,11 @@ impl BatchSim {
 
     /// Step every env with its action: `actions` holds N × 12 floats, env-major. Writes the
     /// observations, rewards, reward terms and flags. Errors (before anything is stepped) for a
-    /// wrong length, a non-finite action or an env that was never reset.
+    /// wrong length, a non-finite action or an env that was never reset. If a step fails inside
+    /// an env (not a blow-up, [`Error::StepFailed`]), every other env is still stepped and its
+    /// outputs written (the batch stays consistent and deterministic); the error of the lowest
+    /// such env index is returned, naming that index, and its outputs are left at zero flags
+    /// (it refuses to step until it is reset).
     pub fn step(&mut self, actions: &[f32]) -> Result<()> {
         let n = self.envs.len();
         if actions.len() != n * ACTION_SIZE {
@@ -206,6 +225,7 @@ impl BatchSim {
             obs,
             reward_terms,
             infos,
+            failures,
             ..
         } = self;
         pool.install(|| {
@@ -213,25 +233,43 @@ impl BatchSim {
                 .zip(obs.par_chunks_mut(OBS_SIZE))
                 .zip(reward_terms.par_chunks_mut(N_REWARD_TERMS))
                 .zip(actions.par_chunks(ACTION_SIZE))
-                .zip(infos.par_iter_mut())
-                .try_for_each(|((((e, o), t), a), info)| {
-                    let a: &[f32; ACTION_SIZE] = a
-                        .try_into()
-                        .map_err(|_| bad("actions", "a chunk of 12".to_string()))?;
-                    let t: &mut [f32; N_REWARD_TERMS] = t
-                        .try_into()
-                        .map_err(|_| bad("reward terms", "a chunk of 8".to_string()))?;
-                    *info = e.step(a, o, t)?;
-                    Ok::<(), Error>(())
-                })
-        })?;
+                .zip(infos.par_iter_mut().zip(failures.par_iter_mut()))
+                .for_each(
+                    |((((e, o), t), a), (info, failure))| match step_one(e, a, o, t) {
+                        Ok(i) => *info = i,
+                        Err(err) => {
+                            *info = StepInfo::default();
+                            *failure = Some(err);
+                        }
+                    },
+                )
+        });
         for (i, info) in self.infos.iter().enumerate() {
             self.reward[i] = info.reward;
             self.terminated[i] = u8::from(info.terminated);
             self.truncated[i] = u8::from(info.truncated);
             self.sim_unstable[i] = u8::from(info.sim_unstable);
         }
-        Ok(())
+        let first = self.failures.iter().position(Option::is_some);
+        let mut error = None;
+        for (i, f) in self.failures.iter_mut().enumerate() {
+            if let Some(e) = f.take()
+                && Some(i) == first
+            {
+                error = Some(match e {
+                    Error::StepFailed { step, source, .. } => Error::StepFailed {
+                        env: Some(i),
+                        step,
+                        source,
+                    },
+                    other => Error::InvalidParameter {
+                        name: format!("env {i}"),
+                        message: other.to_string(),
+                    },
+                });
+            }
+        }
+        error.map_or(Ok(()), Err)
     }
 
     /// Observations, N × `OBS_SIZE`, env-major.

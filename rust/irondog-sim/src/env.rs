@@ -1,7 +1,8 @@
 //! One robot episode ([`Env`]): reset from a seed (world, command, sensor biases,
 //! randomization), then control steps of action → joint targets → physics → sensors →
-//! observation, reward terms and termination. A numerical blow-up ends the episode with
-//! `sim_unstable`; it never panics.
+//! observation, reward terms and termination. A numerical blow-up of the physics (a non-finite
+//! or runaway state, or a panic inside the engine) ends the episode with `sim_unstable`; any
+//! other error inside a step is returned ([`Error::StepFailed`]). It never panics.
 
 use std::sync::Arc;
 
@@ -9,7 +10,7 @@ use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics;
 use irondog_core::names::Leg;
-use irondog_core::task::{OBS_SIZE, TaskConfig};
+use irondog_core::task::{CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
@@ -86,6 +87,8 @@ pub struct Env {
     model: RobotModel,
     cfg: TaskConfig,
     gait: Gait,
+    /// The command ranges of the gait in use (`task.commands`, unset ranges filled in).
+    ranges: CommandRanges,
     opts: EnvOptions,
     base: WorldParams,
     standing_height: f64,
@@ -107,7 +110,10 @@ pub struct Env {
     x0: f64,
     obs: [f32; OBS_SIZE],
     unstable: bool,
+    /// Why the last step failed (not a blow-up); the env refuses to step until a reset.
+    failed: Option<String>,
     corrupt_next: bool,
+    fail_next: bool,
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -115,11 +121,16 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 }
 
 impl Env {
-    /// An env for a robot model. Call [`Env::reset`] before stepping.
+    /// An env for a robot model. Call [`Env::reset`] before stepping. Errors for an invalid
+    /// config, a gait pattern whose limits do not fit the robot ([`Gait::check_pattern`]) or
+    /// `task.commands` ranges outside the limits of the gait in use
+    /// ([`irondog_core::RobotConfig::command_ranges`]).
     pub fn new(model: &RobotModel, opts: EnvOptions) -> Result<Env> {
         let cfg = model.config.task.clone();
         cfg.validate()?;
         let gait = Gait::from_model(model, &opts.gait_preset)?;
+        gait.check_pattern(opts.pattern)?;
+        let ranges = model.config.command_ranges(opts.pattern)?;
         if !(opts.joint_noise.is_finite() && (0.0..=0.2).contains(&opts.joint_noise)) {
             return Err(Error::InvalidParameter {
                 name: "joint_noise".to_string(),
@@ -133,6 +144,15 @@ impl Env {
         base.control_dt = cfg.control_dt;
         base.dt = cfg.physics_dt;
         base.validate()?;
+        if base.servo.latency_steps > 10 {
+            return Err(Error::InvalidParameter {
+                name: "servo.latency_steps".to_string(),
+                message: format!(
+                    "must be at most 10 control steps, got {}",
+                    base.servo.latency_steps
+                ),
+            });
+        }
         let feet = kinematics::standing_feet(model);
         let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
         let standing_height = -lowest + model.config.legs.foot_radius;
@@ -142,6 +162,7 @@ impl Env {
             model: model.clone(),
             cfg,
             gait,
+            ranges,
             opts,
             base,
             standing_height,
@@ -159,7 +180,9 @@ impl Env {
             x0: 0.0,
             obs: [0.0; OBS_SIZE],
             unstable: false,
+            failed: None,
             corrupt_next: false,
+            fail_next: false,
         })
     }
 
@@ -168,15 +191,20 @@ impl Env {
     /// with seeded joint noise, and the first observation ([`Env::observation`]).
     pub fn reset(&mut self, seed: u64) -> Result<()> {
         let mut rng = Rng::new(seed);
-        let command = sample_command(&self.cfg.commands, &mut rng);
+        let command = sample_command(&self.ranges, &mut rng);
         let sensors = Sensors::new_episode(&self.cfg.sensors, &mut rng);
-        let episode = Episode::draw(&self.cfg.randomization, &mut rng);
+        // At most 10 (checked by `new`).
+        let nominal_latency = u32::try_from(self.base.servo.latency_steps).unwrap_or(10);
+        let episode = Episode::draw(&self.cfg.randomization, nominal_latency, &mut rng);
         let mut p = self.base.clone();
         p.friction = episode.friction;
         p.mass_scale = episode.mass_scale;
         p.payload = episode.payload;
         p.servo_strength = episode.servo_strength;
         p.servo.latency_steps = episode.latency as usize;
+        p.servo.kp *= episode.servo_kp;
+        p.servo.kd *= episode.servo_kd;
+        p.servo.armature *= episode.servo_armature;
         p.ground = match self.opts.terrain {
             TerrainKind::Flat => Ground::Flat,
             TerrainKind::Rough => Ground::Rough(Arc::new(Heightfield::rough(
@@ -201,7 +229,9 @@ impl Env {
         self.steps = 0;
         self.prev_action = [0.0; 12];
         self.unstable = false;
+        self.failed = None;
         self.corrupt_next = false;
+        self.fail_next = false;
         let state = self.state()?;
         self.yaw0 = roll_pitch_yaw(&state.trunk_rotation)[2];
         let mut obs = [0.0f32; OBS_SIZE];
@@ -218,6 +248,12 @@ impl Env {
     /// The task settings.
     pub fn task_config(&self) -> &TaskConfig {
         &self.cfg
+    }
+
+    /// The command ranges the episodes sample from: `task.commands`, each unset range the
+    /// gait's default command.
+    pub fn command_ranges(&self) -> &CommandRanges {
+        &self.ranges
     }
 
     /// The options.
@@ -305,11 +341,18 @@ impl Env {
         &self.obs
     }
 
-    /// Test hook: the next step commands a NaN joint target (it must end the episode with
-    /// `sim_unstable`).
+    /// Test hook: the next step's physics meets a NaN trunk velocity, a blow-up (it must end
+    /// the episode with `sim_unstable`).
     #[doc(hidden)]
     pub fn corrupt_next_step(&mut self) {
         self.corrupt_next = true;
+    }
+
+    /// Test hook: the next step fails with an error that is not a blow-up, after the physics
+    /// has run (it must be returned as [`Error::StepFailed`], not reported as `sim_unstable`).
+    #[doc(hidden)]
+    pub fn fail_next_step(&mut self) {
+        self.fail_next = true;
     }
 
     /// The joint targets (rad) that `action` gives at the next step, and the clamped legs.
@@ -392,10 +435,13 @@ impl Env {
     }
 
     /// One control step. `obs_out` (`OBS_SIZE` floats) receives the next observation and
-    /// `reward_terms_out` the weighted reward terms (`REWARD_TERMS` order). Errors only for
-    /// bad arguments (a buffer of the wrong size, a non-finite action) or before the first
-    /// reset; a blow-up of the simulation is reported in the [`StepInfo`] (`sim_unstable`,
-    /// zeroed outputs), and further steps report it again until the next reset.
+    /// `reward_terms_out` the weighted reward terms (`REWARD_TERMS` order). Errors for bad
+    /// arguments (a buffer of the wrong size, a non-finite action) or before the first reset,
+    /// with nothing changed. A blow-up of the simulation (a non-finite or runaway state, or a
+    /// panic inside the engine) is reported in the [`StepInfo`] (`sim_unstable`, zeroed
+    /// outputs), and further steps report it again until the next reset. Any other error
+    /// inside the step is a defect: it is returned as [`Error::StepFailed`] (outputs
+    /// untouched), and further steps are refused until the next reset.
     pub fn step(
         &mut self,
         action: &[f32; 12],
@@ -418,19 +464,34 @@ impl Env {
                 message: format!("expected a finite number, got {}", a64[i]),
             });
         }
+        if let Some(why) = &self.failed {
+            return Err(Error::InvalidParameter {
+                name: "env".to_string(),
+                message: format!("a step of this episode failed ({why}); call reset first"),
+            });
+        }
         if self.unstable {
             return Ok(self.unstable_step(obs_out, reward_terms_out));
         }
         // A panic inside the physics engine is an unstable simulation too; the world is
         // rebuilt at the next reset and never stepped again before it.
+        let step = self.steps;
         let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
             self.step_inner(&a64, obs_out, reward_terms_out)
         }));
         match result {
             Ok(Ok(info)) => Ok(info),
-            Ok(Err(_)) | Err(_) => {
+            Ok(Err(Error::Unstable { .. })) | Err(_) => {
                 self.unstable = true;
                 Ok(self.unstable_step(obs_out, reward_terms_out))
+            }
+            Ok(Err(e)) => {
+                self.failed = Some(e.to_string());
+                Err(Error::StepFailed {
+                    env: None,
+                    step,
+                    source: Box::new(e),
+                })
             }
         }
     }
@@ -458,22 +519,25 @@ impl Env {
         reward_terms_out: &mut [f32; N_REWARD_TERMS],
     ) -> Result<StepInfo> {
         let a = action.map(|v| v.clamp(-1.0, 1.0));
-        let (mut q, clamped) = self.targets_for(&a)?;
-        if self.corrupt_next {
-            self.corrupt_next = false;
-            q[0] = f64::NAN;
-        }
+        let (q, clamped) = self.targets_for(&a)?;
         let push = randomize::push(&self.cfg.randomization, &mut self.rng, self.cfg.control_dt);
         let w = self.world.as_mut().ok_or_else(not_reset)?;
-        w.command_joints(&q).map_err(|e| Error::Unstable {
-            message: e.to_string(),
-        })?;
+        w.command_joints(&q)?;
         self.targets = q;
         if let Some(dv) = push {
             w.apply_push(dv)?;
         }
+        if std::mem::take(&mut self.corrupt_next) {
+            w.add_trunk_velocity([f64::NAN, 0.0, 0.0]);
+        }
         w.step_control()?;
         self.steps += 1;
+        if std::mem::take(&mut self.fail_next) {
+            return Err(Error::InvalidParameter {
+                name: "fail_next_step".to_string(),
+                message: "the error injected by the test hook".to_string(),
+            });
+        }
         let state = self.state()?;
         check_state(&state)?;
         let accel = (state.trunk_linvel - self.prev_linvel) / self.cfg.control_dt;

@@ -26,4 +26,18 @@ pub enum Error {
         /// What was found.
         message: String,
     },
+    /// A control step failed for a reason other than a blow-up of the physics: a defect, never
+    /// reported as `sim_unstable`. The env must be reset before it steps again.
+    #[error(
+        "{}control step {step} failed (not a physics blow-up): {source}",
+        env.map(|i| format!("env {i}: ")).unwrap_or_default()
+    )]
+    StepFailed {
+        /// The env's index in its batch (`None` for a lone [`crate::Env`]).
+        env: Option<usize>,
+        /// The control step that failed (0 is the first after the reset).
+        step: u32,
+        /// The error.
+        source: Box<Error>,
+    },
 }

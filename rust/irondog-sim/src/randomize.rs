@@ -19,24 +19,40 @@ pub struct Episode {
     pub servo_strength: [f64; 12],
     /// Command latency (control steps).
     pub latency: u32,
+    /// Scale of the servos' proportional gain `servo.kp`, all 12.
+    pub servo_kp: f64,
+    /// Scale of the servos' derivative gain `servo.kd`, all 12.
+    pub servo_kd: f64,
+    /// Scale of the servos' armature `servo.armature`, all 12.
+    pub servo_armature: f64,
 }
 
 impl Episode {
-    /// Draw an episode. With the default config every value is nominal.
-    pub fn draw(cfg: &RandomizationConfig, rng: &mut Rng) -> Episode {
+    /// Draw an episode; `nominal_latency` (`servo.latency`) is the latency when
+    /// `latency` is unset. With the default config every value is nominal. The draws come in
+    /// the order of the fields; an item that is off draws nothing, except the latency, which
+    /// always draws once.
+    pub fn draw(cfg: &RandomizationConfig, nominal_latency: u32, rng: &mut Rng) -> Episode {
         let friction = rng.range(cfg.friction[0], cfg.friction[1]);
         let mass_scale = std::array::from_fn(|_| 1.0 + rng.range(-cfg.link_mass, cfg.link_mass));
         let payload = rng.range(0.0, cfg.payload);
         let servo_strength =
             std::array::from_fn(|_| 1.0 + rng.range(-cfg.servo_strength, cfg.servo_strength));
-        let span = cfg.latency[1] - cfg.latency[0];
-        let latency = cfg.latency[0] + (rng.next_u64() % (u64::from(span) + 1)) as u32;
+        let [lo, hi] = cfg.latency_range(nominal_latency);
+        let latency = lo + (rng.next_u64() % (u64::from(hi.saturating_sub(lo)) + 1)) as u32;
+        let mut scale = |f: f64| 1.0 + rng.range(-f, f);
+        let servo_kp = scale(cfg.servo_kp);
+        let servo_kd = scale(cfg.servo_kd);
+        let servo_armature = scale(cfg.servo_armature);
         Episode {
             friction,
             mass_scale,
             payload,
             servo_strength,
             latency,
+            servo_kp,
+            servo_kd,
+            servo_armature,
         }
     }
 }

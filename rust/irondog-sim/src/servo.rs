@@ -19,18 +19,18 @@
 //! (5·10⁻⁸ kg·m²; 0.4–0.9 g·cm² for 12–16 mm coreless motors) behind a gearbox of about 200:1
 //! (a motor no-load speed of ≈ 15 000 rpm = 1571 rad/s over the 8.06 rad/s output no-load speed
 //! gives 195:1). Reflected to the output: J = J_rotor · N² = 5·10⁻⁸ · 200² = 2.0·10⁻³ kg·m²
-//! ([`DEFAULT_ARMATURE`]). With the stall torque this gives a mechanical time constant
+//! (`servo.armature`). With the stall torque this gives a mechanical time constant
 //! J·ω0/τs ≈ 4.7 ms, the few-ms figure typical of such servos.
+//!
+//! Every parameter comes from the `[servo]` table of the robot config (`kp`, `kd`, `armature`,
+//! `latency`, `deadband`, with their units and defaults there); the episode's randomization
+//! scales them (`[task.randomization]`).
 
 use std::collections::VecDeque;
 
 use irondog_core::robot::ServoConfig;
 
 use crate::error::{Error, Result};
-
-/// The default armature (reflected rotor inertia) on the servo shaft (kg·m²): 5·10⁻⁸ kg·m² of
-/// coreless rotor × a 200:1 gearbox squared. See the module doc.
-pub const DEFAULT_ARMATURE: f64 = 2.0e-3;
 
 /// The servo parameters.
 #[derive(Debug, Clone, PartialEq)]
@@ -39,33 +39,34 @@ pub struct ServoParams {
     pub stall_torque: f64,
     /// No-load speed ω0 (rad/s). Default: `servo.no_load_speed` (8.0554).
     pub no_load_speed: f64,
-    /// Proportional gain (N·m/rad). Default 100: full stall torque at ≈ 2.0° of error, a stiff
-    /// digital servo (at 40 the 2.57 kg robot sags 14 mm when it lands in the Table 5 pose).
+    /// Proportional gain (N·m/rad). Default: `servo.kp` (100: full stall torque at ≈ 2.0° of
+    /// error, a stiff digital servo).
     pub kp: f64,
-    /// Derivative gain (N·m·s/rad). Default 0.5 (ζ ≈ 0.56 on the armature alone). Explicit, so
-    /// kd·dt/J_eff must stay well below 2: this bounds the physics dt at about 5 ms.
+    /// Derivative gain (N·m·s/rad). Default: `servo.kd` (0.5, ζ ≈ 0.56 on the armature alone).
+    /// Explicit, so kd·dt/J_eff must stay well below 2: this bounds the physics dt at about 5 ms.
     pub kd: f64,
-    /// Reflected rotor inertia on the shaft (kg·m²). Default [`DEFAULT_ARMATURE`].
+    /// Reflected rotor inertia on the shaft (kg·m²). Default: `servo.armature` (2.0e-3, see the
+    /// module doc).
     pub armature: f64,
     /// Command latency in control steps: a target set at control step n acts from step
-    /// n + latency. Default 1.
+    /// n + latency. Default: `servo.latency` (1).
     pub latency_steps: usize,
     /// Deadband (rad): errors smaller than this give no proportional torque, and larger ones
-    /// are reduced by it. Default 0 (off).
+    /// are reduced by it. Default: `servo.deadband` (0, off).
     pub deadband: f64,
 }
 
 impl ServoParams {
-    /// The default servo for a config's `[servo]` table.
+    /// The servo of a config's `[servo]` table.
     pub fn from_config(c: &ServoConfig) -> ServoParams {
         ServoParams {
             stall_torque: c.stall_torque,
             no_load_speed: c.no_load_speed,
-            kp: 100.0,
-            kd: 0.5,
-            armature: DEFAULT_ARMATURE,
-            latency_steps: 1,
-            deadband: 0.0,
+            kp: c.kp,
+            kd: c.kd,
+            armature: c.armature,
+            latency_steps: c.latency as usize,
+            deadband: c.deadband,
         }
     }
 

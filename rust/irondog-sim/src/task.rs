@@ -6,7 +6,7 @@ use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics::leg_ik_clamped;
 use irondog_core::names::Leg;
-use irondog_core::task::{ActionConfig, CommandConfig, OBS_SIZE, TaskConfig};
+use irondog_core::task::{ActionConfig, CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
@@ -214,8 +214,8 @@ pub fn fallen(cfg: &TaskConfig, s: &TaskState) -> bool {
         || pitch.abs() > t.max_tilt
 }
 
-/// A command drawn uniformly from the configured ranges.
-pub fn sample_command(cfg: &CommandConfig, rng: &mut Rng) -> Command {
+/// A command drawn uniformly from the ranges (an empty range draws nothing).
+pub fn sample_command(cfg: &CommandRanges, rng: &mut Rng) -> Command {
     Command::new(
         rng.range(cfg.vx[0], cfg.vx[1]),
         rng.range(cfg.vy[0], cfg.vy[1]),

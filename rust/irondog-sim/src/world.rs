@@ -92,7 +92,7 @@
 //! alone. The torque limit is therefore exact at every physics step.
 //!
 //! # Armature
-//! A servo's reflected rotor inertia J (kg·m², [`crate::servo::DEFAULT_ARMATURE`]) has kinetic
+//! A servo's reflected rotor inertia J (kg·m², `servo.armature` of the config) has kinetic
 //! energy ½·J·ṡ². For the coxa and femur servos ṡ = q̇ and J goes on that joint's diagonal
 //! (rapier's multibody `armature`, MuJoCo's concept). For the tibia servo
 //! ṡ = q̇_knee/r − side·q̇_femur, so J·a·aᵀ with a = (−side, 1/r) on the (femur, knee) block.

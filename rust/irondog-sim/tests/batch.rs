@@ -5,7 +5,7 @@ use irondog_core::RobotModel;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::batch::ACTION_SIZE;
 use irondog_sim::rng::Rng;
-use irondog_sim::{BatchSim, EnvOptions, Result};
+use irondog_sim::{BatchSim, EnvOptions, Error, Result};
 
 /// The action of env `i` (global index) at `step`: the same in every batch.
 fn action(i: usize, step: usize) -> [f32; ACTION_SIZE] {
@@ -114,6 +114,52 @@ fn a_nan_in_one_env_terminates_that_env_alone() -> Result<()> {
     assert_eq!(b.observations(), clean.observations());
     assert_eq!(b.env(0).map(|e| e.steps()), Some(3));
     assert_eq!(b.env(1).map(|e| e.steps()), Some(1));
+    Ok(())
+}
+
+/// A step that fails inside one env for a reason other than a blow-up is an error naming that
+/// env; every other env is stepped as if nothing happened, and no env is flagged unstable.
+#[test]
+fn a_failed_step_in_one_env_is_an_error_naming_it() -> Result<()> {
+    let m = RobotModel::default();
+    let mut b = BatchSim::new(&m, EnvOptions::default(), 3, 2)?;
+    let mut clean = BatchSim::new(&m, EnvOptions::default(), 3, 2)?;
+    b.reset(7)?;
+    clean.reset(7)?;
+    let actions = vec![0.0f32; 3 * ACTION_SIZE];
+    b.step(&actions)?;
+    clean.step(&actions)?;
+    if let Some(e) = b.env_mut(1) {
+        e.fail_next_step();
+    }
+    match b.step(&actions) {
+        Err(Error::StepFailed { env, step, source }) => {
+            assert_eq!((env, step), (Some(1), 1));
+            assert!(source.to_string().contains("injected"), "{source}");
+        }
+        other => panic!("expected StepFailed, got {other:?}"),
+    }
+    clean.step(&actions)?;
+    assert_eq!(b.sim_unstable(), [0, 0, 0]);
+    assert_eq!(b.terminated(), [0, 0, 0]);
+    for i in [0, 2] {
+        let r = i * OBS_SIZE..(i + 1) * OBS_SIZE;
+        assert_eq!(
+            b.observations()[r.clone()],
+            clean.observations()[r],
+            "env {i}"
+        );
+        assert_eq!(b.env(i).map(|e| e.steps()), Some(2));
+    }
+    // Env 1 refuses to step until it is reset; the message names it.
+    let e = b.step(&actions).unwrap_err();
+    assert!(
+        e.to_string().contains("env 1") && e.to_string().contains("reset"),
+        "{e}"
+    );
+    b.reset_subset(&[1], &[8])?;
+    b.step(&actions)?;
+    assert_eq!(b.sim_unstable(), [0, 0, 0]);
     Ok(())
 }
 

@@ -2,12 +2,14 @@
 //! truncation, recovery from a corrupted state and the heading hold. Short rollouts (debug
 //! builds).
 
+use irondog_core::Error as CoreError;
+use irondog_core::gait::Pattern;
 use irondog_core::task::OBS_SIZE;
 use irondog_core::{RobotConfig, RobotModel};
 use irondog_sim::rng::Rng;
 use irondog_sim::task::ActionMode;
 use irondog_sim::terrain::TerrainKind;
-use irondog_sim::{Env, EnvOptions, Result, StepInfo};
+use irondog_sim::{Env, EnvOptions, Error, Result, StepInfo};
 
 fn env(mode: ActionMode, terrain: TerrainKind) -> Result<Env> {
     Env::new(
@@ -123,7 +125,7 @@ fn a_corrupted_state_ends_the_episode_as_unstable() -> Result<()> {
     let mut e = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
     let mut obs = [0.0f32; OBS_SIZE];
     let mut terms = [0.0f32; 8];
-    // A NaN joint target.
+    // A NaN inside the physics step.
     e.reset(1)?;
     e.step(&[0.0; 12], &mut obs, &mut terms)?;
     e.corrupt_next_step();
@@ -150,6 +152,88 @@ fn a_corrupted_state_ends_the_episode_as_unstable() -> Result<()> {
     e.reset(1)?;
     let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
     assert!(!info.sim_unstable && !info.terminated, "{info:?}");
+    Ok(())
+}
+
+/// `sim_unstable` is a blow-up and nothing else: an error inside a step that is not one is
+/// returned (`StepFailed`, carrying its message), and the env refuses to step until a reset.
+#[test]
+fn a_non_physics_error_in_a_step_is_returned_not_reported_unstable() -> Result<()> {
+    for mode in [
+        ActionMode::ResidualFoot,
+        ActionMode::ResidualJoint,
+        ActionMode::Joint,
+    ] {
+        let mut e = env(mode, TerrainKind::Flat)?;
+        let mut obs = [0.0f32; OBS_SIZE];
+        let mut terms = [0.0f32; 8];
+        e.reset(1)?;
+        e.step(&[0.0; 12], &mut obs, &mut terms)?;
+        e.fail_next_step();
+        match e.step(&[0.0; 12], &mut obs, &mut terms) {
+            Err(Error::StepFailed { env, step, source }) => {
+                assert_eq!((env, step), (None, 1), "{mode:?}");
+                assert!(source.to_string().contains("injected"), "{source}");
+            }
+            other => panic!("{mode:?}: expected StepFailed, got {other:?}"),
+        }
+        let again = e.step(&[0.0; 12], &mut obs, &mut terms).unwrap_err();
+        assert!(again.to_string().contains("reset"), "{again}");
+        e.reset(1)?;
+        let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+        assert!(!info.sim_unstable && !info.terminated, "{info:?}");
+    }
+    Ok(())
+}
+
+fn field(e: &Error) -> String {
+    match e {
+        Error::Core(CoreError::InvalidValue { field, .. }) => field.clone(),
+        other => panic!("expected a config error, got {other:?}"),
+    }
+}
+
+/// Every gait builds and steps with the shipped config (its own default command); a command
+/// range outside the limits of the gait in use is refused when the env is built.
+#[test]
+fn each_gait_uses_its_default_command_and_refuses_ranges_beyond_its_limits() -> Result<()> {
+    let m = RobotModel::default();
+    for (pattern, vx) in [
+        (Pattern::Trot, 0.2),
+        (Pattern::Pace, 0.15),
+        (Pattern::Creep, 0.05),
+        (Pattern::Stand, 0.0),
+    ] {
+        let opts = EnvOptions {
+            pattern,
+            ..EnvOptions::default()
+        };
+        let mut e = Env::new(&m, opts.clone())?;
+        assert_eq!(e.command_ranges().vx, [vx, vx], "{pattern}");
+        e.reset(0)?;
+        assert_eq!(e.command().vx, vx);
+        let mut obs = [0.0f32; OBS_SIZE];
+        let mut terms = [0.0f32; 8];
+        for _ in 0..5 {
+            let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
+            assert!(
+                !info.sim_unstable && !info.terminated,
+                "{pattern}: {info:?}"
+            );
+        }
+        // Beyond the limits: a config error naming both keys, at construction.
+        let over = toml::Value::Array(vec![toml::Value::Float(0.05), toml::Value::Float(0.3)]);
+        let bad = model_with(&[("task.commands.vx", over)]);
+        let err = Env::new(&bad, opts).err().expect("refused");
+        assert_eq!(field(&err), "task.commands.vx");
+        let text = err.to_string();
+        assert!(text.contains("[0.05, 0.3]"), "{text}");
+        if pattern != Pattern::Stand {
+            assert!(text.contains(&format!("gait.{pattern}.max_vx")), "{text}");
+        } else {
+            assert!(text.contains("stand"), "{text}");
+        }
+    }
     Ok(())
 }
 

@@ -9,12 +9,13 @@ fn defaults_are_nominal() {
     let cfg = RobotConfig::iron_dog_mini().task.randomization;
     let mut rng = Rng::new(5);
     for _ in 0..100 {
-        let e = Episode::draw(&cfg, &mut rng);
+        let e = Episode::draw(&cfg, 1, &mut rng);
         assert_eq!(e.friction, 1.0);
         assert!(e.mass_scale.iter().all(|s| *s == 1.0));
         assert_eq!(e.payload, 0.0);
         assert!(e.servo_strength.iter().all(|s| *s == 1.0));
         assert_eq!(e.latency, 1);
+        assert_eq!((e.servo_kp, e.servo_kd, e.servo_armature), (1.0, 1.0, 1.0));
         assert_eq!(push(&cfg, &mut rng, 0.02), None);
     }
 }
@@ -26,12 +27,15 @@ fn ranges_and_seeding() {
     cfg.link_mass = 0.1;
     cfg.payload = 1.0;
     cfg.servo_strength = 0.2;
-    cfg.latency = [0, 3];
+    cfg.latency = Some([0, 3]);
+    cfg.servo_kp = 0.3;
+    cfg.servo_kd = 0.2;
+    cfg.servo_armature = 0.5;
     cfg.push_rate = 1.0;
     let draw = |seed| {
         let mut rng = Rng::new(seed);
         (0..500)
-            .map(|_| (Episode::draw(&cfg, &mut rng), push(&cfg, &mut rng, 0.02)))
+            .map(|_| (Episode::draw(&cfg, 1, &mut rng), push(&cfg, &mut rng, 0.02)))
             .collect::<Vec<_>>()
     };
     let a = draw(9);
@@ -43,6 +47,13 @@ fn ranges_and_seeding() {
         assert!(e.mass_scale.iter().all(|s| (0.9..=1.1).contains(s)));
         assert!((0.0..=1.0).contains(&e.payload));
         assert!(e.servo_strength.iter().all(|s| (0.8..=1.2).contains(s)));
+        assert!((0.7..=1.3).contains(&e.servo_kp), "{}", e.servo_kp);
+        assert!((0.8..=1.2).contains(&e.servo_kd), "{}", e.servo_kd);
+        assert!(
+            (0.5..=1.5).contains(&e.servo_armature),
+            "{}",
+            e.servo_armature
+        );
         latencies[e.latency as usize] += 1;
         if let Some(v) = p {
             pushes += 1;
@@ -69,4 +80,46 @@ fn invalid_settings_name_the_field() {
     let lat = toml::Value::Array(vec![toml::Value::Integer(3), toml::Value::Integer(1)]);
     let e = RobotConfig::with_overrides(None, &o("task.randomization.latency", lat)).unwrap_err();
     assert!(e.to_string().contains("task.randomization.latency"), "{e}");
+}
+
+/// The `[servo]` calibration reaches the world, and the randomization scales it per episode:
+/// nominal with the defaults, within its fractions when on, the same for a seed.
+#[test]
+fn servo_calibration_and_its_randomization_reach_the_world() -> irondog_sim::Result<()> {
+    use irondog_core::RobotModel;
+    use irondog_sim::{Env, EnvOptions};
+    let servo = |env: &Env| {
+        let p = &env.world().expect("reset").params().servo;
+        (p.kp, p.kd, p.armature, p.latency_steps, p.deadband)
+    };
+    let mut e = Env::new(&RobotModel::default(), EnvOptions::default())?;
+    e.reset(4)?;
+    assert_eq!(servo(&e), (100.0, 0.5, 2.0e-3, 1, 0.0));
+    let o = |k: &str, v: toml::Value| (k.to_string(), v);
+    let cfg = RobotConfig::with_overrides(
+        None,
+        &[
+            o("servo.kp", toml::Value::Float(80.0)),
+            o("servo.latency", toml::Value::Integer(2)),
+            o("servo.deadband", toml::Value::Float(0.002)),
+            o("task.randomization.servo_kp", toml::Value::Float(0.2)),
+            o("task.randomization.servo_kd", toml::Value::Float(0.1)),
+            o("task.randomization.servo_armature", toml::Value::Float(0.5)),
+        ],
+    )?;
+    let mut e = Env::new(&RobotModel::new(cfg), EnvOptions::default())?;
+    let mut seen = Vec::new();
+    for seed in 0..20 {
+        e.reset(seed)?;
+        let (kp, kd, arm, latency, deadband) = servo(&e);
+        assert!((64.0..=96.0).contains(&kp), "{kp}");
+        assert!((0.45..=0.55).contains(&kd), "{kd}");
+        assert!((1.0e-3..=3.0e-3).contains(&arm), "{arm}");
+        assert_eq!((latency, deadband), (2, 0.002), "no latency range: servo.latency");
+        seen.push(kp);
+    }
+    e.reset(3)?;
+    assert_eq!(servo(&e).0, seen[3], "seeded");
+    assert!(seen.iter().any(|k| (k - seen[0]).abs() > 1.0), "{seen:?}");
+    Ok(())
 }

@@ -1,7 +1,7 @@
 //! The task maths: action modes, reward terms, termination, commands and the observation.
 
 use irondog_core::gait::{Command, Gait, Pattern};
-use irondog_core::task::{OBS_SIZE, obs_offset};
+use irondog_core::task::{CommandRanges, OBS_SIZE, obs_offset};
 use irondog_core::{Leg, RobotConfig, RobotModel};
 use irondog_sim::rng::Rng;
 use irondog_sim::task::{
@@ -166,9 +166,11 @@ fn falls() {
 
 #[test]
 fn commands_are_seeded_and_in_range() {
-    let mut cfg = RobotConfig::iron_dog_mini().task.commands;
-    cfg.vx = [-0.1, 0.15];
-    cfg.yaw_rate = [-0.3, 0.3];
+    let cfg = CommandRanges {
+        vx: [-0.1, 0.15],
+        vy: [0.0, 0.0],
+        yaw_rate: [-0.3, 0.3],
+    };
     let draw = |seed| {
         let mut rng = Rng::new(seed);
         (0..100)

@@ -20,7 +20,7 @@ struct Trot {
 
 fn trot(model: &RobotModel, params: WorldParams, seconds: f64) -> Result<Trot> {
     let gait = Gait::from_model(model, "default")?;
-    let cmd = Command::new(model.config.task.commands.vx[0], 0.0, 0.0);
+    let cmd = Command::new(model.config.gait.trot.default_vx, 0.0, 0.0);
     let mut w = RobotWorld::new(model, params)?;
     let stand = w.servo_angles();
     for _ in 0..25 {

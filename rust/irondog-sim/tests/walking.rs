@@ -140,7 +140,7 @@ fn walk_model(model: &RobotModel, n: u64, seconds: f64) -> Result<(Vec<Episode>,
     let opts = EnvOptions::default();
     assert!(opts.joint_noise > 0.0, "the initial joint noise is on");
     let mut env = Env::new(model, opts)?;
-    let cmd_vx = model.config.task.commands.vx;
+    let cmd_vx = env.command_ranges().vx;
     assert!(cmd_vx[0] > 0.0, "the default command walks forward");
     let limit = model.config.task.max_episode_steps;
     let max_steps = ((seconds / model.config.task.control_dt).round() as u32).min(limit);
