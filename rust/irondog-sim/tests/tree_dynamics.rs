@@ -1,4 +1,5 @@
-//! The `tree` dynamics core: spatial algebra identities, frames against the leg kinematics, the
+//! The `tree` dynamics core: spatial algebra identities, frames against the leg kinematics and
+//! the rapier world (link poses, total mass with mass scales and payload), the
 //! mass matrix (symmetric, positive definite, sparse, consistent with RNEA), ABA against the
 //! CRBA + LᵀDL solve and a dense Cholesky solve, RNEA inverting ABA, no heap allocation, and
 //! momentum and energy conservation without gravity.
@@ -23,6 +24,7 @@ use irondog_sim::tree::spatial::{
     ArticulatedInertia, Force, Mat3, Motion, RigidInertia, Transform, Vec3, rotation,
 };
 use irondog_sim::tree::{ArmatureTerms, Kinematics, Ltdl, NQ, NV, TreeModel, TreeParams};
+use irondog_sim::{RobotWorld, WorldParams};
 use nalgebra::{SMatrix, SVector, Vector6};
 
 /// Counts heap allocations made by the current thread.
@@ -194,6 +196,43 @@ fn foot_points_match_the_leg_kinematics_and_the_urdf_frames() {
             let p = leg_fk(&robot, leg, [q[i], q[i + 1], q[i + 2]]);
             assert!((feet[leg.index()] - p).amax() < 1e-12, "{leg}");
         }
+    }
+}
+
+#[test]
+fn link_poses_and_masses_match_the_rapier_world() {
+    let robot = RobotModel::default();
+    let mut wp = WorldParams::new(&robot);
+    for (i, m) in wp.mass_scale.iter_mut().enumerate() {
+        *m = 0.8 + 0.03 * i as f64;
+    }
+    wp.payload = 0.3;
+    wp.joint_offset[4] = 0.1;
+    let Ok(mut world) = RobotWorld::new(&robot, wp.clone()) else {
+        panic!("the world builds");
+    };
+    let Ok(t) = TreeModel::new(&robot, &TreeParams::from_world(&wp)) else {
+        panic!("the tree builds");
+    };
+    assert!((t.total_mass - world.total_mass()).abs() < 1e-12);
+    let mut q = [0.0; NQ];
+    q[..3].copy_from_slice(&world.trunk_position());
+    q[3..7].copy_from_slice(&world.trunk_quaternion());
+    q[7..].copy_from_slice(&world.current_joint_positions());
+    let kin = Kinematics::new(&t, &q, &[0.0; NV]);
+    // rapier holds poses in f32.
+    for (b, pose) in world.link_poses().iter().enumerate() {
+        let p = Vec3::new(pose[0], pose[1], pose[2]);
+        assert!(
+            (kin.pos[b] - p).amax() < 1e-5,
+            "body {b}: {} vs {p}",
+            kin.pos[b]
+        );
+        let quat = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            pose[3], pose[4], pose[5], pose[6],
+        ));
+        let r = quat.to_rotation_matrix().into_inner();
+        assert!((kin.rot[b] - r).amax() < 1e-5, "body {b}");
     }
 }
 
