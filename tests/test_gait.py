@@ -61,3 +61,15 @@ def test_trot_pairs_are_diagonal() -> None:
     np.testing.assert_allclose(fr, bl)
     np.testing.assert_allclose(fl, br)
     assert not np.allclose(fr, fl)
+
+
+def test_command_and_time_must_be_real_numbers() -> None:
+    with pytest.raises(irondog.ArgumentError, match=r"vx: expected a real number \(m/s\), got str"):
+        gait.foot_targets(0.0, vx="0.1")  # type: ignore[arg-type]
+    with pytest.raises(irondog.ArgumentError, match=r"yaw_rate: expected a real number"):
+        gait.foot_targets(0.0, yaw_rate=True)
+    with pytest.raises(irondog.ArgumentError, match=r"t: expected real numbers"):
+        gait.foot_targets("0.1")
+    # numpy scalars and 0-d arrays are numbers.
+    a = gait.foot_targets(0.1, vx=np.float32(0.1), vy=np.array(0.05))  # type: ignore[arg-type]
+    np.testing.assert_array_equal(a, gait.foot_targets(0.1, vx=float(np.float32(0.1)), vy=0.05))

@@ -100,3 +100,15 @@ def test_body_ik_keeps_feet_fixed_for_fig18_poses() -> None:
         for i, leg in enumerate(irondog.LEG_NAMES):
             p = r @ kin.leg_fk(leg, qi[3 * i : 3 * i + 3]) + pose[:3]
             np.testing.assert_allclose(p, feet[i], atol=1e-9)
+
+
+def test_errors_name_the_row_by_the_callers_index() -> None:
+    # A single point is `xyz`, not `xyz[0]`; a batch of batches is `xyz[i, j]`.
+    with pytest.raises(irondog.UnreachableError, match=r"^xyz: unreachable: FR foot target"):
+        kin.leg_ik("FR", [0.12, -0.11, -0.5])
+    grid = np.tile(np.array([0.12, -0.11, -0.2]), (2, 3, 1))
+    grid[1, 2] = [0.12, -0.11, -0.5]
+    with pytest.raises(irondog.UnreachableError, match=r"^xyz\[1, 2\]: unreachable"):
+        kin.leg_ik("FR", grid)
+    with pytest.raises(irondog.ArgumentError, match=r"xyz: expected an array of real numbers"):
+        kin.leg_ik("FR", ["0.1", "0", "-0.2"])

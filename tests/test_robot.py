@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 import irondog
@@ -61,3 +63,38 @@ def test_observation_layout_and_reward_terms_come_from_rust() -> None:
     assert irondog.OBS_LAYOUT[0][0] == "imu_roll_pitch"
     assert irondog.REWARD_TERMS[0] == "reward_tracking_lin_vel"
     assert all(t.startswith(("reward_", "cost_")) for t in irondog.REWARD_TERMS)
+
+
+def test_unknown_keys_suggest_keys_under_the_same_table_first() -> None:
+    with pytest.raises(
+        irondog.ConfigError, match=r"unknown key `task`; closest valid keys: task\."
+    ) as e:
+        make_robot({"task": 1.0})
+    assert "coxa.mass" not in str(e.value)
+    with pytest.raises(irondog.ConfigError, match=r"closest valid keys: task\.commands\.vx"):
+        make_robot({"task.comands.vx": [0.0, 0.1]})
+
+
+def test_servo_calibration_is_in_the_config() -> None:
+    import tomllib
+
+    servo = tomllib.loads(make_robot().config_toml())["servo"]
+    assert (servo["kp"], servo["kd"], servo["armature"], servo["latency"], servo["deadband"]) == (
+        100.0,
+        0.5,
+        2.0e-3,
+        1,
+        0.0,
+    )
+    for key in ("servo.kp", "servo.kd", "servo.armature", "servo.deadband"):
+        with pytest.raises(irondog.ConfigError, match=re.escape(f"`{key}` must be")):
+            make_robot({key: -1.0})
+    for key in ("servo_kp", "servo_kd", "servo_armature"):
+        assert f"task.randomization.{key}" in irondog.robot.valid_config_keys()
+
+
+def test_a_geometry_change_blames_the_gait_in_use_only() -> None:
+    robot = make_robot({"legs.coxa_offset": 0.1})
+    irondog._native.BatchSim(robot, 1, gait="trot")
+    with pytest.raises(irondog.ConfigError, match=r"`gait\.creep` does not fit this robot"):
+        irondog._native.BatchSim(robot, 1, gait="creep")

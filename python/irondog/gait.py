@@ -9,6 +9,7 @@ behind the hip (a = +100 mm) and touching down ahead of it (a = -90 mm). See ``d
 
 from __future__ import annotations
 
+import numbers
 from typing import Any
 
 import numpy as np
@@ -31,16 +32,40 @@ PAPER_POINTS: FloatArray = _native.paper_points()
 """Table 3's 14 control points in metres, columns (a, d)."""
 
 
+def _real(name: str, value: object, unit: str) -> float:
+    """A real number argument as a float: ints, floats and numpy real scalars (0-d arrays
+    too); a bool, a string or anything else is an :class:`irondog.ArgumentError` naming it."""
+    v = (
+        value.item()
+        if isinstance(value, np.ndarray | np.generic) and np.ndim(value) == 0
+        else value
+    )
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        raise ArgumentError(
+            f"{name}: expected a real number ({unit}), got {type(value).__name__} {value!r}"
+        )
+    return float(v)
+
+
+def _real_array(name: str, a: npt.ArrayLike) -> FloatArray:
+    """An array of real numbers as float64; strings, bools or objects are an
+    :class:`irondog.ArgumentError` naming the argument."""
+    raw = np.asarray(a)
+    if raw.dtype.kind not in "iuf":
+        raise ArgumentError(f"{name}: expected real numbers, got dtype {raw.dtype}")
+    return raw.astype(np.float64, copy=False)
+
+
 def bezier(points: npt.ArrayLike, t: npt.ArrayLike) -> FloatArray:
     """The Bernstein-Bezier curve of ``points`` ((M, D), D = 1..3) at ``t`` in [0, 1].
 
     ``t`` may be a scalar (result (D,)) or an array (result (*t.shape, D)). Evaluated by de
     Casteljau's algorithm: stable for any degree, no factorials.
     """
-    pts = np.ascontiguousarray(np.asarray(points, dtype=np.float64))
+    pts = np.ascontiguousarray(_real_array("points", points))
     if pts.ndim != 2:
         raise ArgumentError(f"points: expected shape (M, D), got {pts.shape}")
-    tt = np.asarray(t, dtype=np.float64)
+    tt = _real_array("t", t)
     out = _native.bezier(pts, np.ascontiguousarray(tt.reshape(-1)))
     return out.reshape((*tt.shape, pts.shape[1]))
 
@@ -57,17 +82,13 @@ def foot_targets(
 ) -> FloatArray:
     """The four foot targets at time ``t`` (s): shape (4, 3) for a scalar ``t``, else
     (*t.shape, 4, 3). ``vx``, ``vy`` (m/s) and ``yaw_rate`` (rad/s) are the command; a command
-    outside the pattern's limits (:func:`pattern_info`) raises :class:`irondog.ArgumentError`.
+    outside the pattern's limits (:func:`pattern_info`), or one that is not a real number,
+    raises :class:`irondog.ArgumentError`.
     """
-    tt = np.asarray(t, dtype=np.float64)
+    cmd = (_real("vx", vx, "m/s"), _real("vy", vy, "m/s"), _real("yaw_rate", yaw_rate, "rad/s"))
+    tt = _real_array("t", t)
     out = _native.foot_targets(
-        robot or default_robot(),
-        np.ascontiguousarray(tt.reshape(-1)),
-        pattern,
-        preset,
-        float(vx),
-        float(vy),
-        float(yaw_rate),
+        robot or default_robot(), np.ascontiguousarray(tt.reshape(-1)), pattern, preset, *cmd
     )
     return out.reshape((*tt.shape, 4, 3))
 
@@ -75,7 +96,7 @@ def foot_targets(
 def phase(t: npt.ArrayLike, pattern: str = "trot", robot: Robot | None = None) -> FloatArray:
     """Each leg's gait phase in [0, 1) at time ``t`` (s), shape (*t.shape, 4). A leg swings while
     its phase is below ``1 - duty``."""
-    tt = np.asarray(t, dtype=np.float64)
+    tt = _real_array("t", t)
     out = _native.gait_phase(
         robot or default_robot(), np.ascontiguousarray(tt.reshape(-1)), pattern
     )

@@ -7,23 +7,49 @@ femur +45° on left legs, −45° on right legs, tibia 90°). All lengths in m, 
 
 from __future__ import annotations
 
+import re
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
 from irondog import _native
 from irondog._native import Robot
-from irondog.errors import ArgumentError
+from irondog.errors import ArgumentError, IronDogError
 from irondog.robot import default_robot
 
 FloatArray = npt.NDArray[np.float64]
 
 
 def _as_rows(name: str, a: npt.ArrayLike, width: int) -> tuple[FloatArray, tuple[int, ...]]:
-    arr = np.asarray(a, dtype=np.float64)
+    raw = np.asarray(a)
+    if raw.dtype.kind not in "iuf":
+        raise ArgumentError(f"{name}: expected an array of real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(np.float64, copy=False)
     if arr.ndim == 0 or arr.shape[-1] != width:
         raise ArgumentError(f"{name}: expected shape (..., {width}), got {arr.shape}")
     lead = arr.shape[:-1]
     return np.ascontiguousarray(arr.reshape(-1, width)), lead
+
+
+_ROW = re.compile(r"^(\w+)\[(\d+)\]: ")
+
+
+def _call_rows(fn: Callable[[], FloatArray], lead: tuple[int, ...]) -> FloatArray:
+    """Run a native call over flattened rows; an error about flat row ``i`` names the row by
+    the caller's own index: ``xyz`` for a single point, ``xyz[1, 2]`` for shape (2, 3, 3)."""
+    try:
+        return fn()
+    except IronDogError as e:
+        text = str(e)
+        m = _ROW.match(text)
+        if m is None:
+            raise
+        flat = int(m.group(2))
+        where = ""
+        if lead:
+            where = "[" + ", ".join(str(int(i)) for i in np.unravel_index(flat, lead)) + "]"
+        raise type(e)(f"{m.group(1)}{where}: {text[m.end() :]}") from None
 
 
 def leg_fk(leg: str, q: npt.ArrayLike, robot: Robot | None = None) -> FloatArray:
@@ -40,7 +66,7 @@ def leg_ik(leg: str, xyz: npt.ArrayLike, robot: Robot | None = None) -> FloatArr
     target outside the workspace or one that needs a joint outside its limits.
     """
     rows, lead = _as_rows("xyz", xyz, 3)
-    out = _native.leg_ik(robot or default_robot(), leg, rows)
+    out = _call_rows(lambda: _native.leg_ik(robot or default_robot(), leg, rows), lead)
     return out.reshape((*lead, 3))
 
 
@@ -53,7 +79,7 @@ def body_ik(pose: npt.ArrayLike, feet: npt.ArrayLike, robot: Robot | None = None
     if f.shape[-2:] != (4, 3):
         raise ArgumentError(f"feet: expected shape (..., 4, 3), got {f.shape}")
     f = np.ascontiguousarray(np.broadcast_to(f, (*lead, 4, 3)).reshape(-1, 4, 3))
-    out = _native.body_ik(robot or default_robot(), rows, f)
+    out = _call_rows(lambda: _native.body_ik(robot or default_robot(), rows, f), lead)
     return out.reshape((*lead, 12))
 
 
