@@ -448,24 +448,22 @@ fn the_dynamics_do_not_allocate() {
     assert_eq!(after - before, 0, "heap allocations in the dynamics");
 }
 
-/// RK4 on (q, v) with the quaternion renormalised after each step; returns the largest
-/// momentum error (relative to the momentum's scale) and energy drift (relative).
-fn conservation(armature: Option<f64>, seconds: f64, dt: f64) -> (f64, f64) {
+/// RK4 on (q, v) with the quaternion renormalised after each step, from a random state whose
+/// velocity is scaled by `speed`; returns the largest momentum error (relative to the momentum's
+/// scale) and energy drift (relative).
+fn conservation(armature: Option<f64>, seconds: f64, dt: f64, speed: f64) -> (f64, f64) {
     let (robot, t) = tree(armature, [0.0; 3]);
     let mut rng = Rng::new(10);
     let (mut q, mut v) = random_state(&robot, &mut rng);
     if armature.is_some() {
         // The rotor block follows the six-bar's ratio, which is defined over the knee range
-        // only: start at the standing pose and slowly enough for the knees to stay within it.
+        // only: start at the standing pose (knees at 90°), slowly enough for the knees to stay
+        // within the range.
         let stand = t.standing_q(&robot, 0.2);
         q[7..].copy_from_slice(&stand[7..]);
-        for x in &mut v {
-            *x *= 0.005;
-        }
-    } else {
-        for x in &mut v {
-            *x *= 0.2;
-        }
+    }
+    for x in &mut v {
+        *x *= speed;
     }
     let energy = |q: &[f64; NQ], v: &[f64; NV]| {
         let kin = Kinematics::new(&t, q, v);
@@ -526,8 +524,10 @@ fn conservation(armature: Option<f64>, seconds: f64, dt: f64) -> (f64, f64) {
 
 #[test]
 fn momentum_and_energy_are_conserved_over_a_short_run() {
+    // Fast enough for the armature's velocity-product force to matter: without it the armature
+    // run drifts 2e-2 in energy.
     for (armature, seconds) in [(None, 0.5), (Some(J), 0.2)] {
-        let (h, e) = conservation(armature, seconds, 1e-3);
+        let (h, e) = conservation(armature, seconds, 1e-3, 0.2);
         println!(
             "armature {armature:?}, {seconds} s at 1 ms (RK4): momentum {h:.2e}, energy {e:.2e}"
         );
@@ -537,12 +537,13 @@ fn momentum_and_energy_are_conserved_over_a_short_run() {
 }
 
 /// The 10 s run (minutes unoptimised): `cargo test --release -p irondog-sim --test
-/// tree_dynamics -- --ignored --nocapture`.
+/// tree_dynamics -- --ignored --nocapture`. The armature run is slow so that its knees stay
+/// within the six-bar's range for 10 s.
 #[test]
 #[ignore = "long: 10 s of simulated time; run with --ignored"]
 fn momentum_and_energy_are_conserved_over_ten_seconds() {
-    for armature in [None, Some(J)] {
-        let (h, e) = conservation(armature, 10.0, 1e-3);
+    for (armature, speed) in [(None, 0.2), (Some(J), 0.005)] {
+        let (h, e) = conservation(armature, 10.0, 1e-3, speed);
         println!("armature {armature:?}, 10 s at 1 ms (RK4): momentum {h:.2e}, energy {e:.2e}");
         assert!(h < 1e-9, "momentum error {h}");
         assert!(e < 1e-5, "energy drift {e}");
