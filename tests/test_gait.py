@@ -73,3 +73,10 @@ def test_command_and_time_must_be_real_numbers() -> None:
     # numpy scalars and 0-d arrays are numbers.
     a = gait.foot_targets(0.1, vx=np.float32(0.1), vy=np.array(0.05))  # type: ignore[arg-type]
     np.testing.assert_array_equal(a, gait.foot_targets(0.1, vx=float(np.float32(0.1)), vy=0.05))
+
+
+def test_pattern_info_gives_the_default_command_within_the_limits() -> None:
+    for pattern, vx in (("trot", 0.2), ("pace", 0.15), ("creep", 0.05), ("stand", 0.0)):
+        info = gait.pattern_info(pattern)
+        assert (info["default_vx"], info["default_vy"], info["default_yaw_rate"]) == (vx, 0.0, 0.0)
+        assert abs(info["default_vx"]) <= info["max_vx"]

@@ -105,7 +105,8 @@ def phase(t: npt.ArrayLike, pattern: str = "trot", robot: Robot | None = None) -
 
 def pattern_info(pattern: str = "trot", robot: Robot | None = None) -> dict[str, Any]:
     """A pattern's period (s), duty factor, per-leg phase offsets, swing and stance durations (s),
-    command limits (m/s, rad/s) and the largest step (m)."""
+    command limits (``max_*``, m/s and rad/s), default command (``default_*``, what an env with
+    this gait commands when ``task.commands`` leaves a range unset) and the largest step (m)."""
     return dict(_native.gait_pattern_info(robot or default_robot(), pattern))
 
 

@@ -105,7 +105,8 @@ fn gait_phase<'py>(
     Ok(out.into_pyarray(py))
 }
 
-/// A pattern's settings: period, duty, offsets, swing and stance durations and limits.
+/// A pattern's settings: period, duty, offsets, swing and stance durations, limits and
+/// default command.
 #[pyfunction]
 fn gait_pattern_info<'py>(
     py: Python<'py>,
@@ -124,6 +125,9 @@ fn gait_pattern_info<'py>(
     d.set_item("max_vx", lim.max_vx)?;
     d.set_item("max_vy", lim.max_vy)?;
     d.set_item("max_yaw_rate", lim.max_yaw_rate)?;
+    d.set_item("default_vx", lim.default_vx)?;
+    d.set_item("default_vy", lim.default_vy)?;
+    d.set_item("default_yaw_rate", lim.default_yaw_rate)?;
     d.set_item("max_step", gait.max_step())?;
     Ok(d)
 }
