@@ -134,11 +134,12 @@ pub struct RobotConfig {
 
 /// Valid keys that the shipped config leaves unset (each has a meaning when absent; see its
 /// field's doc).
-pub const OPTIONAL_KEYS: [&str; 4] = [
+pub const OPTIONAL_KEYS: [&str; 5] = [
     "task.commands.vx",
     "task.commands.vy",
     "task.commands.yaw_rate",
     "task.randomization.latency",
+    "task.randomization.servo_deadband",
 ];
 
 fn range(field: &str, r: [f64; 2]) -> Result<()> {

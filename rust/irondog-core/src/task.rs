@@ -291,6 +291,10 @@ pub struct RandomizationConfig {
     /// it. Default unset: `servo.latency` every episode.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub latency: Option<[u32; 2]>,
+    /// The servos' deadband range [min, max] (rad), one uniform draw per episode shared by all
+    /// 12. Default unset: `servo.deadband` every episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo_deadband: Option<[f64; 2]>,
     /// Pushes: the expected number per second (1/s), at uniformly random control steps.
     /// Default 0.
     pub push_rate: f64,
@@ -456,6 +460,14 @@ impl TaskConfig {
                 v,
                 (0.0..=hi).contains(&v),
                 &format!("a number in [0, {hi}]"),
+            )?;
+        }
+        if let Some(d) = r.servo_deadband {
+            check_value(
+                "task.randomization.servo_deadband",
+                d[0],
+                d[0] >= 0.0 && d[1].is_finite() && d[0] <= d[1] && d[1] <= 0.1,
+                "[min, max] (rad) with 0 <= min <= max <= 0.1",
             )?;
         }
         if let Some(lat) = r.latency {

@@ -296,6 +296,10 @@ fn servo_calibration_keys_are_in_the_config() {
         ("servo.deadband", toml::Value::Float(-0.1)),
         ("servo.latency", toml::Value::Integer(11)),
         ("task.randomization.servo_kp", toml::Value::Float(1.0)),
+        (
+            "task.randomization.servo_deadband",
+            toml::Value::Array(vec![toml::Value::Float(0.01), toml::Value::Float(0.0)]),
+        ),
     ] {
         let e = RobotConfig::with_overrides(None, &[(key.to_string(), v)]).unwrap_err();
         assert_eq!(field_of(e), key);

@@ -205,6 +205,9 @@ impl Env {
         p.servo.kp *= episode.servo_kp;
         p.servo.kd *= episode.servo_kd;
         p.servo.armature *= episode.servo_armature;
+        if let Some(d) = episode.servo_deadband {
+            p.servo.deadband = d;
+        }
         p.ground = match self.opts.terrain {
             TerrainKind::Flat => Ground::Flat,
             TerrainKind::Rough => Ground::Rough(Arc::new(Heightfield::rough(

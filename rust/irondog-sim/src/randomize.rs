@@ -25,6 +25,8 @@ pub struct Episode {
     pub servo_kd: f64,
     /// Scale of the servos' armature `servo.armature`, all 12.
     pub servo_armature: f64,
+    /// The servos' deadband (rad), all 12; `None`: `servo.deadband`.
+    pub servo_deadband: Option<f64>,
 }
 
 impl Episode {
@@ -44,6 +46,7 @@ impl Episode {
         let servo_kp = scale(cfg.servo_kp);
         let servo_kd = scale(cfg.servo_kd);
         let servo_armature = scale(cfg.servo_armature);
+        let servo_deadband = cfg.servo_deadband.map(|[lo, hi]| rng.range(lo, hi));
         Episode {
             friction,
             mass_scale,
@@ -53,6 +56,7 @@ impl Episode {
             servo_kp,
             servo_kd,
             servo_armature,
+            servo_deadband,
         }
     }
 }

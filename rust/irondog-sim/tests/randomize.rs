@@ -16,6 +16,7 @@ fn defaults_are_nominal() {
         assert!(e.servo_strength.iter().all(|s| *s == 1.0));
         assert_eq!(e.latency, 1);
         assert_eq!((e.servo_kp, e.servo_kd, e.servo_armature), (1.0, 1.0, 1.0));
+        assert_eq!(e.servo_deadband, None);
         assert_eq!(push(&cfg, &mut rng, 0.02), None);
     }
 }
@@ -31,6 +32,7 @@ fn ranges_and_seeding() {
     cfg.servo_kp = 0.3;
     cfg.servo_kd = 0.2;
     cfg.servo_armature = 0.5;
+    cfg.servo_deadband = Some([0.001, 0.004]);
     cfg.push_rate = 1.0;
     let draw = |seed| {
         let mut rng = Rng::new(seed);
@@ -54,6 +56,8 @@ fn ranges_and_seeding() {
             "{}",
             e.servo_armature
         );
+        let d = e.servo_deadband.expect("drawn");
+        assert!((0.001..=0.004).contains(&d), "{d}");
         latencies[e.latency as usize] += 1;
         if let Some(v) = p {
             pushes += 1;
@@ -105,6 +109,10 @@ fn servo_calibration_and_its_randomization_reach_the_world() -> irondog_sim::Res
             o("task.randomization.servo_kp", toml::Value::Float(0.2)),
             o("task.randomization.servo_kd", toml::Value::Float(0.1)),
             o("task.randomization.servo_armature", toml::Value::Float(0.5)),
+            o(
+                "task.randomization.servo_deadband",
+                toml::Value::Array(vec![toml::Value::Float(0.001), toml::Value::Float(0.003)]),
+            ),
         ],
     )?;
     let mut e = Env::new(&RobotModel::new(cfg), EnvOptions::default())?;
@@ -115,7 +123,8 @@ fn servo_calibration_and_its_randomization_reach_the_world() -> irondog_sim::Res
         assert!((64.0..=96.0).contains(&kp), "{kp}");
         assert!((0.45..=0.55).contains(&kd), "{kd}");
         assert!((1.0e-3..=3.0e-3).contains(&arm), "{arm}");
-        assert_eq!((latency, deadband), (2, 0.002), "no latency range: servo.latency");
+        assert_eq!(latency, 2, "no latency range: servo.latency");
+        assert!((0.001..=0.003).contains(&deadband), "{deadband}");
         seen.push(kp);
     }
     e.reset(3)?;
