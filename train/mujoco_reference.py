@@ -93,9 +93,11 @@ def _urdf_efforts(spec: mujoco.MjSpec) -> dict[str, float]:
     return {j.name: float(j.actfrcrange[1]) for j in spec.joints if j.actfrclimited}
 
 
-# irondog's servo gains (rust/irondog-sim/src/servo.rs, `ServoParams::from_config`).
-SERVO_KP = 100.0
-SERVO_KD = 0.5
+# irondog's servo gains and rotor armature: the robot config's `[servo]` kp (N·m/rad), kd
+# (N·m·s/rad) and armature (kg·m²), as `ServoParams::from_config` reads them.
+SERVO_KP = float(servo_table()["kp"])
+SERVO_KD = float(servo_table()["kd"])
+SERVO_ARMATURE = float(servo_table()["armature"])
 
 
 def build_model(
@@ -103,7 +105,7 @@ def build_model(
     *,
     kp: float = SERVO_KP,
     kd: float = SERVO_KD,
-    armature: float = 2.0e-3,
+    armature: float = SERVO_ARMATURE,
     friction: float = 1.0,
 ) -> mujoco.MjModel:
     """The MuJoCo model of irondog's exported robot at physics step ``dt``.

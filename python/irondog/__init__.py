@@ -3,7 +3,7 @@
 ``irondog.kinematics``, ``irondog.sixbar`` and ``irondog.gait`` hold the robot's maths;
 ``irondog.urdf()`` exports the robot. Names and the joint order come from the Rust core.
 Importing irondog registers the Gymnasium environments ``irondog/Trot-v0`` (:mod:`irondog.envs`)
-and ``irondog/Balance-v0`` (:mod:`irondog.balance`) when gymnasium is installed.
+and ``irondog/Balance-v0`` (:mod:`irondog.balance`); gymnasium is a dependency of the package.
 """
 
 from __future__ import annotations
@@ -48,8 +48,8 @@ ENV_ID: str = "irondog/Trot-v0"
 
 
 def _register_envs() -> None:
-    """Register :data:`ENV_ID` and ``irondog/Balance-v0`` (once) if gymnasium is installed; it
-    is not a hard dependency."""
+    """Register :data:`ENV_ID` and ``irondog/Balance-v0`` (once). gymnasium is a dependency; an
+    install without it still gives the robot's maths (kinematics, six-bar, gait, URDF)."""
     try:
         import gymnasium
     except ImportError:

@@ -9,7 +9,7 @@
 //! | joint | left legs | right legs | positive motion |
 //! |-------|-----------|------------|-----------------|
 //! | coxa  | +x        | +x         | left feet outward, right feet inward |
-//! | femur | +y        | −y         | knee swings backward (Table 5: standing +45° left, −45° right) |
+//! | femur | +y        | −y         | left legs: knee swings backward; right legs: forward (Table 5: standing +45° left, −45° right) |
 //! | tibia | −y        | −y         | foot folds forward (standing 90°) |
 //!
 //! In the leg-local frame this becomes one convention for all legs: local coxa `c = side·q0`,
