@@ -1,9 +1,10 @@
 //! `tree`: the project's own reduced-coordinate dynamics of the robot (a floating trunk with
 //! four revolute legs), in f64 with fixed sizes: the spatial algebra, the tree, forward
-//! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature.
+//! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature; a
+//! semi-implicit Euler stepper with the feet's contacts on a ground plane.
 //!
-//! It has no contacts, servos or world yet; `docs/tree_engine.md` says what is built, tested
-//! and measured, and what remains.
+//! It has no servos or world yet; `docs/tree_engine.md` says what is built, tested and
+//! measured, and what remains.
 #![allow(
     clippy::needless_range_loop,
     reason = "the algorithms index bodies, joints and DoFs as Featherstone writes them"
@@ -11,14 +12,18 @@
 
 pub mod aba;
 pub mod armature;
+pub mod contact;
 pub mod crba;
 pub mod kinematics;
 pub mod ltdl;
 pub mod model;
 pub mod rnea;
 pub mod spatial;
+pub mod step;
 
 pub use armature::ArmatureTerms;
+pub use contact::{ContactParams, FootContacts, Plane};
 pub use kinematics::Kinematics;
 pub use ltdl::Ltdl;
 pub use model::{NQ, NV, TreeModel, TreeParams};
+pub use step::TreeStepper;

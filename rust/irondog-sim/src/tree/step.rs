@@ -1,0 +1,195 @@
+//! The tree's time stepper: semi-implicit Euler in reduced coordinates at a fixed dt, with the
+//! foot contacts of [`crate::tree::contact`], allocation-free.
+//!
+//! # One step
+//! 1. At the start-of-step state (q, v): kinematics, the armature terms, M(q) by CRBA, the bias
+//!    forces by RNEA, M = Lᵀ·D·L.
+//! 2. The free velocity v* = v + dt·M⁻¹·(τ − C·v − g).
+//! 3. The contact impulses on v*: v⁺ = v* + M⁻¹·Jᵀ·λ ([`ContactSolver::solve`]).
+//! 4. The position with the new velocity ([`integrate`]): the trunk origin moves by dt·R·v⁺_lin
+//!    (the world-frame velocity, as MuJoCo's free joint), the orientation by the exponential map
+//!    of the body-frame rotation dt·ω⁺ (R⁺ = R·exp(dt·[ω⁺]×), as MuJoCo's and Pinocchio's
+//!    `integrate`), the joints by dt·q̇⁺. The quaternion is renormalised.
+
+use super::armature::ArmatureTerms;
+use super::contact::{ContactParams, ContactSolver, FootContacts, Plane};
+use super::crba::mass_matrix;
+use super::kinematics::{Kinematics, trunk_rotation};
+use super::ltdl::Ltdl;
+use super::model::{BASE_DOFS, GenVec, NQ, NV, TreeModel};
+use super::rnea::bias_forces;
+use super::spatial::Vec3;
+use crate::error::{Error, Result};
+
+/// q ⊕ dt·v: the configuration reached from `q` with velocity `v` held for `dt` (see the
+/// module doc).
+pub fn integrate(q: &[f64; NQ], v: &GenVec, dt: f64) -> [f64; NQ] {
+    let mut out = *q;
+    let p = trunk_rotation(q) * Vec3::new(v[0], v[1], v[2]);
+    for k in 0..3 {
+        out[k] += dt * p[k];
+    }
+    // quat ⊗ exp(dt·ω/2): the rotation by dt·|ω| about ω, in the body frame.
+    let w = Vec3::new(v[3], v[4], v[5]) * dt;
+    let angle = w.norm();
+    let (s, c) = if angle > 1e-12 {
+        let (s, c) = (0.5 * angle).sin_cos();
+        (s / angle, c)
+    } else {
+        (0.5 - angle * angle / 48.0, 1.0 - angle * angle / 8.0)
+    };
+    let (dw, dx, dy, dz) = (c, s * w.x, s * w.y, s * w.z);
+    let (qw, qx, qy, qz) = (q[3], q[4], q[5], q[6]);
+    let quat = [
+        qw * dw - qx * dx - qy * dy - qz * dz,
+        qw * dx + qx * dw + qy * dz - qz * dy,
+        qw * dy - qx * dz + qy * dw + qz * dx,
+        qw * dz + qx * dy - qy * dx + qz * dw,
+    ];
+    let n = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+    for k in 0..4 {
+        out[3 + k] = quat[k] / n;
+    }
+    for j in 0..NV - BASE_DOFS {
+        out[7 + j] += dt * v[BASE_DOFS + j];
+    }
+    out
+}
+
+/// The tree with its state, ground and contact solver, stepped at a fixed dt.
+#[derive(Debug, Clone)]
+pub struct TreeStepper {
+    model: TreeModel,
+    dt: f64,
+    q: [f64; NQ],
+    v: GenVec,
+    contacts: ContactSolver,
+}
+
+impl TreeStepper {
+    /// A stepper for `model` on `plane` with step `dt` (s), at the configuration `q` at rest.
+    /// An error names a bad `dt`, contact parameter, plane or state.
+    pub fn new(
+        model: TreeModel,
+        plane: Plane,
+        params: ContactParams,
+        dt: f64,
+        q: &[f64; NQ],
+    ) -> Result<TreeStepper> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "dt".to_string(),
+                message: format!("expected a finite step > 0 s, got {dt}"),
+            });
+        }
+        let mut s = TreeStepper {
+            model,
+            dt,
+            q: [0.0; NQ],
+            v: [0.0; NV],
+            contacts: ContactSolver::new(plane, params)?,
+        };
+        s.set_state(q, &[0.0; NV])?;
+        Ok(s)
+    }
+
+    /// Set the state (the quaternion is normalised) and forget the contacts' warm start. An
+    /// error, with the state unchanged, if a value is not finite or the quaternion is zero.
+    pub fn set_state(&mut self, q: &[f64; NQ], v: &GenVec) -> Result<()> {
+        let bad = |name: &str, message: String| {
+            Err(Error::InvalidParameter {
+                name: name.to_string(),
+                message,
+            })
+        };
+        if let Some(i) = q.iter().position(|x| !x.is_finite()) {
+            return bad(
+                "q",
+                format!("expected finite values, got q[{i}] = {}", q[i]),
+            );
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return bad(
+                "v",
+                format!("expected finite values, got v[{i}] = {}", v[i]),
+            );
+        }
+        let n = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
+        if n == 0.0 {
+            return bad(
+                "q",
+                "expected a nonzero quaternion in q[3..7], got 0".to_string(),
+            );
+        }
+        self.q = *q;
+        for x in &mut self.q[3..7] {
+            *x /= n;
+        }
+        self.v = *v;
+        self.contacts.reset();
+        Ok(())
+    }
+
+    /// The tree.
+    pub fn model(&self) -> &TreeModel {
+        &self.model
+    }
+
+    /// The step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The configuration.
+    pub fn q(&self) -> &[f64; NQ] {
+        &self.q
+    }
+
+    /// The generalized velocity.
+    pub fn v(&self) -> &GenVec {
+        &self.v
+    }
+
+    /// The ground and the contact parameters.
+    pub fn contact_solver(&self) -> &ContactSolver {
+        &self.contacts
+    }
+
+    /// The feet's contacts in the last step.
+    pub fn contacts(&self) -> &FootContacts {
+        self.contacts.contacts()
+    }
+
+    /// The kinematics at the current state.
+    pub fn kinematics(&self) -> Kinematics {
+        Kinematics::new(&self.model, &self.q, &self.v)
+    }
+
+    /// One step under the generalized force `tau` (trunk force and moment in trunk
+    /// coordinates, then the joint torques), held over the step. An `Unstable` error, with the
+    /// state unchanged, if the mass matrix is not positive definite or the new state is not
+    /// finite.
+    pub fn step(&mut self, tau: &GenVec) -> Result<FootContacts> {
+        let m = &self.model;
+        let kin = Kinematics::new(m, &self.q, &self.v);
+        let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
+        let h = mass_matrix(m, &kin, &arm);
+        let bias = bias_forces(m, &kin, &arm);
+        let factors = Ltdl::factor(&h, &m.dof_parent)?;
+        let rhs: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
+        let acc = factors.solve(&rhs);
+        let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
+        let last = *self.contacts.contacts();
+        let contacts = self.contacts.solve(m, &kin, &factors, self.dt, &mut v);
+        let q = integrate(&self.q, &v, self.dt);
+        if q.iter().chain(&v).any(|x| !x.is_finite()) {
+            self.contacts.restore(last);
+            return Err(Error::Unstable {
+                message: "the tree's state is not finite after a step".to_string(),
+            });
+        }
+        self.q = q;
+        self.v = v;
+        Ok(contacts)
+    }
+}
