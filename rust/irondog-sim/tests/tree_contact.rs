@@ -327,3 +327,86 @@ fn a_step_does_not_allocate() {
     assert!(s.contacts().active.iter().all(|a| *a));
     assert_eq!(after - before, 0, "heap allocations in 100 steps");
 }
+
+/// Sliding diagonally at μ = 0.2, each foot's friction impulse lies on the Coulomb disc's edge
+/// and opposes its slip velocity (maximal dissipation).
+#[test]
+fn sliding_friction_opposes_the_slip_on_the_disc_edge() {
+    let (robot, mut s, stand) = stepper(Plane::flat(), 0.2, 0.0);
+    let r = robot.config.legs.foot_radius;
+    for _ in 0..50 {
+        step_pd(&mut s, &stand);
+    }
+    let mut v = *s.v();
+    v[0] += 0.4;
+    v[1] += 0.25;
+    let q = *s.q();
+    if s.set_state(&q, &v).is_err() {
+        panic!("set_state");
+    }
+    step_pd(&mut s, &stand);
+    let c = *s.contacts();
+    // The contact velocities J(q)·v⁺ of the solve (at the start-of-step configuration).
+    let kin = Kinematics::new(s.model(), &q, s.v());
+    let plane = Plane::flat();
+    let (t1, t2) = plane.tangents();
+    let (mut worst_edge, mut worst_angle): (f64, f64) = (0.0, 0.0);
+    for leg in 0..4 {
+        assert!(c.active[leg], "{c:?}");
+        let (p, _) = foot_contact_point(s.model(), &kin, &plane, r, leg);
+        let slip = [t1, t2].map(|d| {
+            let row = point_jacobian_row(s.model(), &kin, leg, &p, &d);
+            row.iter().zip(s.v()).map(|(a, b)| a * b).sum::<f64>()
+        });
+        let [ln, la, lb] = c.impulse[leg];
+        let edge = (la.hypot(lb) - 0.2 * ln).abs() / (0.2 * ln);
+        let cos = -(la * slip[0] + lb * slip[1]) / (la.hypot(lb) * slip[0].hypot(slip[1]));
+        worst_edge = worst_edge.max(edge);
+        worst_angle = worst_angle.max(cos.clamp(-1.0, 1.0).acos());
+        println!(
+            "leg {leg}: slip ({:.4}, {:.4}) m/s, impulse n {ln:.3e} t ({la:.3e}, {lb:.3e}) N·s",
+            slip[0], slip[1]
+        );
+    }
+    println!(
+        "sliding: |λt|/(μ·λn) − 1 worst {worst_edge:.1e}, angle(−λt, slip) worst {worst_angle:.1e} rad"
+    );
+    assert!(worst_edge < 1e-9, "{worst_edge}");
+    assert!(worst_angle < 1e-6, "{worst_angle}");
+}
+
+/// Bad parameters and states are errors that name the argument, and leave the state as it was.
+#[test]
+fn bad_input_is_an_error_naming_it() {
+    let (robot, t) = robot();
+    let q = t.standing_q(&robot, 0.3);
+    let params = ContactParams::new(&robot);
+    let message = |r: irondog_sim::Result<TreeStepper>| match r {
+        Ok(_) => panic!("accepted"),
+        Err(e) => e.to_string(),
+    };
+    let e = message(TreeStepper::new(t.clone(), Plane::flat(), params, 0.0, &q));
+    assert!(e.contains("dt") && e.contains("got 0"), "{e}");
+    let bad = ContactParams {
+        friction: -1.0,
+        ..params
+    };
+    let e = message(TreeStepper::new(t.clone(), Plane::flat(), bad, DT, &q));
+    assert!(e.contains("friction") && e.contains("got -1"), "{e}");
+    let e = match Plane::new(Vec3::zeros(), Vec3::zeros()) {
+        Ok(_) => panic!("accepted a zero normal"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("plane") && e.contains("normal"), "{e}");
+    let Ok(mut s) = TreeStepper::new(t, Plane::flat(), params, DT, &q) else {
+        panic!("the stepper builds");
+    };
+    let mut nan = q;
+    nan[9] = f64::NAN;
+    let e = match s.set_state(&nan, &[0.0; NV]) {
+        Ok(()) => panic!("accepted NaN"),
+        Err(e) => e.to_string(),
+    };
+    assert!(e.contains("q[9]"), "{e}");
+    assert_eq!(s.q(), &q);
+}
