@@ -188,11 +188,14 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     let mut start = [Vec3::zeros(); 4];
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut max_slip: f64 = 0.0;
-    let (mut iterations, mut sweeps) = (0, 0);
+    let (mut iterations, mut sweeps, mut capped) = (0, 0, 0);
     for i in 0..steps(2.0) {
         step_pd(&mut s, &stand);
         iterations = iterations.max(s.contacts().iterations);
         sweeps += s.contacts().iterations;
+        if s.contacts().iterations == s.contact_solver().params().max_iterations {
+            capped += 1;
+        }
         let kin = s.kinematics();
         max_pen = max_pen.max(penetration(&s, &kin, r));
         let now = kin.foot_positions(s.model());
@@ -215,7 +218,7 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     println!(
         "flat drop: trunk height {:.4} m, range over the last 1 s {:.4} mm, penetration max {:.4} mm, \
          foot slip after 0.5 s max {:.4} mm, normal force {normal:.3} N (weight {weight:.3} N), \
-         sweeps per step: mean {:.1}, most {iterations}",
+         sweeps per step: mean {:.1}, most {iterations}, {capped} steps at the cap",
         s.q()[2],
         (hi - lo) * 1e3,
         max_pen * 1e3,
