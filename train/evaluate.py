@@ -1,5 +1,6 @@
 """Evaluate Iron Dog Mini policies on seeded episodes: the open-loop trot baseline (``trot``) or a
-trained run folder of train/train.py, alone or two side by side (``--compare``).
+trained run folder of train/train.py or train/train_rllib.py (or one of their checkpoints),
+alone or two side by side (``--compare``).
 
 The scenario is the one the policy was trained on: the saved ``env_kwargs`` (action mode,
 terrain, gait, time limit, config overrides) of the first run among ``--policy`` and
@@ -188,6 +189,24 @@ class RunPolicy:
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
 
 
+RLLIB_CHECKPOINT = "rllib_checkpoint.json"
+"""The file of an RLlib checkpoint folder (a train_rllib.py run holds one in ``checkpoint/``)."""
+
+
+def _is_rllib(path: Path) -> bool:
+    """Whether ``path`` is a train_rllib.py run folder or checkpoint (checked without Ray)."""
+    return (path / RLLIB_CHECKPOINT).is_file() or (path / "checkpoint" / RLLIB_CHECKPOINT).is_file()
+
+
+def _run_dir(path: Path) -> Path:
+    """The run folder of a train.py or train_rllib.py run folder or checkpoint."""
+    if _is_rllib(path):
+        from irondog.rllib import run_files
+
+        return run_files(path)[1]
+    return _run_files(path)[2]
+
+
 def _run_files(path: Path) -> tuple[Path, Path, Path]:
     """The model, the VecNormalize pickle and the run folder of a run folder or checkpoint."""
     if path.is_dir():
@@ -208,9 +227,13 @@ def _run_files(path: Path) -> tuple[Path, Path, Path]:
 
 
 def make_policy(spec: str, action_mode: str, deterministic: bool = True) -> Policy:
-    """``"trot"`` (the baseline in ``action_mode``) or a run folder."""
+    """``"trot"`` (the baseline in ``action_mode``), a run folder or a checkpoint."""
     if spec == "trot":
         return TrotPolicy(action_mode=action_mode)
+    if _is_rllib(Path(spec)):
+        from irondog.rllib import CheckpointPolicy
+
+        return CheckpointPolicy(Path(spec), deterministic=deterministic)
     return RunPolicy(Path(spec), deterministic=deterministic)
 
 
@@ -579,7 +602,8 @@ class Args:
 
     policy: str = "trot"
     """``trot`` (the open-loop baseline), a train/train.py run folder or one of its checkpoint
-    zips (RUN/checkpoints/model_<k>_steps.zip)."""
+    zips (RUN/checkpoints/model_<k>_steps.zip), or a train/train_rllib.py run folder or one of
+    its checkpoints (RUN/checkpoints/steps_<n>)."""
     compare: str | None = None
     """A second policy (as ``--policy``) evaluated on the same episodes."""
     episodes: int = 32
@@ -628,7 +652,7 @@ def scenario(args: Args) -> tuple[dict[str, Any], str]:
     (``--policy``, else ``--compare``), else ppo.yml's; the flags override it."""
     specs = [s for s in (args.policy, args.compare) if s is not None and s != "trot"]
     if specs:
-        run = _run_files(Path(specs[0]))[2]
+        run = _run_dir(Path(specs[0]))
         base = read_yaml(run / "config.yml")["env_kwargs"]
         source, base_dir = str(run / "config.yml"), run
     else:
@@ -667,9 +691,11 @@ def _check_args(args: Args) -> None:
         raise ValueError(f"video_size: expected a width and height ≥ 1, got {args.video_size}")
     runs = [Path(s) for s in (args.policy, args.compare) if s is not None and s != "trot"]
     for run in runs:
-        _run_files(run)
-    if runs:
+        _run_dir(run)
+    if any(not _is_rllib(run) for run in runs):
         require("train", "train/evaluate.py (a trained policy)", "torch", "stable_baselines3")
+    if any(_is_rllib(run) for run in runs):
+        require("rllib", "train/evaluate.py (an RLlib policy)")
     if args.video is not None:
         from irondog.render import check_writer
 
@@ -765,7 +791,7 @@ def main(args: Args) -> dict[str, Any]:
         plot_foot(rollouts, args.plots / "foot_trajectory.png", robot, kw["gait"])
         for s in specs:
             if s != "trot":
-                run = _run_files(Path(s))[2]
+                run = _run_dir(Path(s))
                 plot_learning_curve(run, args.plots / f"learning_curve_{run.name}.png")
     if video is not None and args.video is not None:
         from irondog.render import write_video
@@ -790,7 +816,7 @@ def main(args: Args) -> dict[str, Any]:
 
 def _note_other_scenario(spec: str, kw: Mapping[str, Any]) -> None:
     """Print which parts of ``spec``'s own training scenario differ from ``kw``."""
-    run = _run_files(Path(spec))[2]
+    run = _run_dir(Path(spec))
     own = scenario_kwargs(read_yaml(run / "config.yml")["env_kwargs"], base_dir=run)
     keys = [k for k in ("terrain", "gait", "max_episode_steps") if own[k] != kw[k]]
     keys += [
