@@ -235,8 +235,9 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     );
 }
 
-/// The feet's largest downhill travel (m) over `seconds` after a 0.2 s landing on a 5° slope.
-fn slope_travel(friction: f64, seconds: f64) -> f64 {
+/// The feet's largest travel (m) over `seconds` after a 0.2 s landing on a 5° slope, and the
+/// trunk's mean acceleration along the slope over that time (m/s², uphill positive).
+fn slope_travel(friction: f64, seconds: f64) -> (f64, f64) {
     let plane = Plane::slope(5f64.to_radians());
     let (_, mut s, stand) = stepper(plane, friction, 1e-3);
     let steps = |t: f64| (t / DT).round() as usize;
@@ -244,29 +245,39 @@ fn slope_travel(friction: f64, seconds: f64) -> f64 {
         step_pd(&mut s, &stand);
     }
     let start = foot_centres(&s);
+    // The trunk is tilted with the slope: its body x axis points uphill.
+    let v0 = s.v()[0];
     for _ in 0..steps(seconds) {
         step_pd(&mut s, &stand);
     }
     let end = foot_centres(&s);
-    (0..4)
+    let travel = (0..4)
         .map(|l| (end[l] - start[l]).norm())
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    (travel, (s.v()[0] - v0) / seconds)
 }
 
-/// (b) On a 5° slope (tan 5° = 0.087) the robot holds at μ = 1 and slides at μ = 0.05.
+/// (b) On a 5° slope (tan 5° = 0.087) the robot holds at μ = 1 and slides at μ = 0.05, at
+/// Coulomb's acceleration g·(sin 5° − μ·cos 5°) = 0.367 m/s².
 #[test]
 fn friction_holds_on_a_slope_and_slides_beyond_its_limit() {
-    let grippy = slope_travel(1.0, 0.5);
-    let slippery = slope_travel(0.05, 0.5);
-    // Sliding at g·(sin 5° − 0.05·cos 5°) = 0.367 m/s² goes 0.046 m in 0.5 s from rest, more
-    // with the speed gathered while landing.
+    let (grippy, _) = slope_travel(1.0, 0.5);
+    let (slippery, acc) = slope_travel(0.05, 0.5);
+    let (sn, cs) = 5f64.to_radians().sin_cos();
+    let expected = 9.81 * (sn - 0.05 * cs);
     println!(
-        "5° slope, feet travel over 0.5 s: μ 1 {:.4} mm, μ 0.05 {:.1} mm",
+        "5° slope, feet travel over 0.5 s: μ 1 {:.4} mm, μ 0.05 {:.1} mm; sliding acceleration \
+         {:.4} m/s² (Coulomb: {expected:.4})",
         grippy * 1e3,
-        slippery * 1e3
+        slippery * 1e3,
+        -acc
     );
     assert!(grippy < 1e-3, "{grippy}");
     assert!(slippery > 0.04, "{slippery}");
+    assert!(
+        (-acc - expected).abs() < 0.02 * expected,
+        "{acc} vs {expected}"
+    );
 }
 
 /// (c) No impulse while the feet are above the ground: in free fall from 5 cm, the trunk falls
