@@ -189,12 +189,14 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut max_slip: f64 = 0.0;
     let (mut iterations, mut sweeps, mut capped) = (0, 0, 0);
+    let mut capped_span = (usize::MAX, 0);
     for i in 0..steps(2.0) {
         step_pd(&mut s, &stand);
         iterations = iterations.max(s.contacts().iterations);
         sweeps += s.contacts().iterations;
         if s.contacts().iterations == s.contact_solver().params().max_iterations {
             capped += 1;
+            capped_span = (capped_span.0.min(i), capped_span.1.max(i));
         }
         let kin = s.kinematics();
         max_pen = max_pen.max(penetration(&s, &kin, r));
@@ -218,12 +220,14 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     println!(
         "flat drop: trunk height {:.4} m, range over the last 1 s {:.4} mm, penetration max {:.4} mm, \
          foot slip after 0.5 s max {:.4} mm, normal force {normal:.3} N (weight {weight:.3} N), \
-         sweeps per step: mean {:.1}, most {iterations}, {capped} steps at the cap",
+         sweeps per step: mean {:.1}, most {iterations}, {capped} steps at the cap (steps {} to {})",
         s.q()[2],
         (hi - lo) * 1e3,
         max_pen * 1e3,
         max_slip * 1e3,
-        sweeps as f64 / steps(2.0) as f64
+        sweeps as f64 / steps(2.0) as f64,
+        capped_span.0,
+        capped_span.1
     );
     assert!(c.active.iter().all(|a| *a), "{c:?}");
     assert!(hi - lo < 1e-3, "height range {} mm", (hi - lo) * 1e3);
