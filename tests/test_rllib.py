@@ -5,6 +5,7 @@ a local Ray with 2 CPUs, resume, evaluate the checkpoint with train/evaluate.py)
 from __future__ import annotations
 
 import csv
+import os
 import re
 import subprocess
 import sys
@@ -265,7 +266,7 @@ def test_train_resume_and_evaluate_a_checkpoint(local_ray: Any, tmp_path: Path) 
     with pytest.raises(ValueError, match="resume: a resumed run keeps its settings"):
         train_rllib.main(train_rllib.Args(resume=run, seed=4, progress_bar=False))
 
-    policy = rllib.CheckpointPolicy(run)
+    policy = rllib.CheckpointPolicy(Path(os.path.relpath(run)))
     assert policy.action_mode == "residual_foot" and policy.name == "run"
     log_std = policy.module.pi.log_std.detach().numpy()
     assert np.all(np.abs(log_std + 3.0) < 0.1), log_std

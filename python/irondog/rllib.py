@@ -343,7 +343,8 @@ class CheckpointPolicy:
         self.action_mode = str(self.env_kwargs.get("action_mode", "residual_foot"))
         self.name = self.name or (run.name if ckpt.parent == run else ckpt.name)
         module_dir = ckpt / "learner_group" / "learner" / "rl_module" / MODULE_ID
-        self.module = RLModule.from_checkpoint(str(module_dir))
+        # RLlib reads checkpoints through pyarrow's filesystems, which take absolute paths only.
+        self.module = RLModule.from_checkpoint(str(module_dir.resolve()))
         self.module.eval()
         self.obs_filter = _load_obs_filter(ckpt)
 
