@@ -287,3 +287,28 @@ def test_train_resume_and_evaluate_a_checkpoint(local_ray: Any, tmp_path: Path) 
         evaluate.Args(policy=str(run / "checkpoints" / "steps_256"), episodes=1)
     )
     assert list(checkpoint["policies"]) == ["steps_256"]
+
+
+def test_documented_train_rllib_commands_use_its_flags() -> None:
+    """Every ``python train/train_rllib.py …`` command in train/README.md and docs/rllib.md
+    (the cluster ones need a cluster, so they are checked, not run) passes only flags that the
+    script's ``--help`` lists."""
+    helped = subprocess.run(
+        [sys.executable, str(TRAIN / "train_rllib.py"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=True,
+        cwd=REPO,
+    )
+    known = set(re.findall(r"--[a-z0-9][a-z0-9-]*", helped.stdout))
+    docs = [REPO / "train" / "README.md", REPO / "docs" / "rllib.md"]
+    commands = [
+        line
+        for doc in docs
+        for line in re.findall(r"python train/train_rllib\.py[^`\n#]*", doc.read_text("utf-8"))
+    ]
+    assert len(commands) >= 5, commands
+    for cmd in commands:
+        used = set(re.findall(r"(?<!\S)--[a-z0-9][a-z0-9-]*", cmd))
+        assert used <= known, f"{cmd!r} uses {sorted(used - known)}, not in --help"
