@@ -1,9 +1,10 @@
 //! `tree`: the project's own reduced-coordinate dynamics of the robot (a floating trunk with
 //! four revolute legs), in f64 with fixed sizes: the spatial algebra, the tree, forward
 //! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature; a
-//! semi-implicit Euler stepper with the feet's contacts on a ground plane.
+//! semi-implicit Euler stepper with the feet's contacts on a ground plane and the servos (their
+//! PD explicit or implicit).
 //!
-//! It has no servos or world yet; `docs/tree_engine.md` says what is built, tested and
+//! It has no world yet; `docs/tree_engine.md` says what is built, tested and
 //! measured, and what remains.
 #![allow(
     clippy::needless_range_loop,
@@ -18,6 +19,7 @@ pub mod kinematics;
 pub mod ltdl;
 pub mod model;
 pub mod rnea;
+pub mod servo_implicit;
 pub mod spatial;
 pub mod step;
 
@@ -26,4 +28,5 @@ pub use contact::{ContactParams, FootContacts, Plane};
 pub use kinematics::Kinematics;
 pub use ltdl::Ltdl;
 pub use model::{NQ, NV, TreeModel, TreeParams};
+pub use servo_implicit::{PdIntegration, TreeServos};
 pub use step::TreeStepper;

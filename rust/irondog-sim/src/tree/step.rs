@@ -4,7 +4,9 @@
 //! # One step
 //! 1. At the start-of-step state (q, v): kinematics, the armature terms, M(q) by CRBA, the bias
 //!    forces by RNEA, M = Lᵀ·D·L.
-//! 2. The free velocity v* = v + dt·M⁻¹·(τ − C·v − g).
+//! 2. The free velocity v* = v + dt·M⁻¹·(τ − C·v − g). [`TreeStepper::step_with_servos`] first
+//!    adds the servos' torques to τ and, for an implicit PD, its terms to M
+//!    ([`crate::tree::servo_implicit`]); the contacts then use the same M.
 //! 3. The contact impulses on v*: v⁺ = v* + M⁻¹·Jᵀ·λ ([`ContactSolver::solve`]).
 //! 4. The position with the new velocity ([`integrate`]): the trunk origin moves by dt·R·v⁺_lin
 //!    (the world-frame velocity, as MuJoCo's free joint), the orientation by the exponential map
@@ -18,6 +20,7 @@ use super::kinematics::{Kinematics, trunk_rotation};
 use super::ltdl::Ltdl;
 use super::model::{BASE_DOFS, GenVec, NQ, NV, TreeModel};
 use super::rnea::bias_forces;
+use super::servo_implicit::TreeServos;
 use super::spatial::Vec3;
 use crate::error::{Error, Result};
 
@@ -170,13 +173,32 @@ impl TreeStepper {
     /// state unchanged, if the mass matrix is not positive definite or the new state is not
     /// finite.
     pub fn step(&mut self, tau: &GenVec) -> Result<FootContacts> {
+        self.advance(tau, None)
+    }
+
+    /// One step under `tau` plus the twelve servos' torques by their law, explicit or with the
+    /// PD implicit ([`TreeServos::load`]: its terms enter the mass matrix of the free-velocity
+    /// and contact solves). Errors as [`TreeStepper::step`]; the servos' readings are then
+    /// those of the failed step.
+    pub fn step_with_servos(
+        &mut self,
+        tau: &GenVec,
+        servos: &mut TreeServos,
+    ) -> Result<FootContacts> {
+        self.advance(tau, Some(servos))
+    }
+
+    fn advance(&mut self, tau: &GenVec, servos: Option<&mut TreeServos>) -> Result<FootContacts> {
         let m = &self.model;
         let kin = Kinematics::new(m, &self.q, &self.v);
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
-        let h = mass_matrix(m, &kin, &arm);
+        let mut h = mass_matrix(m, &kin, &arm);
         let bias = bias_forces(m, &kin, &arm);
+        let mut rhs: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
+        if let Some(servos) = servos {
+            servos.load(m, &self.q, &self.v, &arm, self.dt, &mut h, &mut rhs)?;
+        }
         let factors = Ltdl::factor(&h, &m.dof_parent)?;
-        let rhs: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
         let acc = factors.solve(&rhs);
         let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
         let last = *self.contacts.contacts();

@@ -1,0 +1,293 @@
+//! The twelve servos in the tree stepper: the servo law of [`crate::servo`] (PD on the shaft,
+//! torque–speed bounds, latency, deadband, strength) through the six-bar by virtual work, with
+//! the PD integrated either explicitly or implicitly (as MuJoCo's `implicitfast`) while a servo
+//! is not saturated.
+//!
+//! # Servo coordinates
+//! Servo `i` (`JOINT_NAMES` order) has a shaft angle θ and a Jacobian aᵢ with θ̇ = aᵢᵀ·v: the
+//! unit vector of its joint for a coxa or femur servo, and for the tibia servo
+//! a = (−side, 1/r) on (femur, knee), r = ∂knee/∂servo, θ = `SixBar::servo_from_knee(side·q_femur,
+//! knee)` ([`crate::tree::armature`], `RobotWorld::read_servos`). A shaft torque τ is the
+//! generalized force a·τ (τ_femur −= side·τ, τ_knee += τ/r).
+//!
+//! # Explicit law
+//! τ = clamp(kp·e − kd·θ̇, bounds(θ̇)) at the start-of-step state, e = θ* − θ shrunk by the
+//! deadband ([`ServoBank::torque`]). Semi-implicit Euler then limits dt: kd·dt/J_eff < 2 and
+//! ω_n·dt < 2.
+//!
+//! # Implicit PD (unsaturated servos)
+//! The stepper solves M·(v⁺ − v) = dt·(f + Σ aᵢ·τᵢ⁺) + Jᵀ·λ and moves θ⁺ = θ + dt·θ̇⁺. Take the
+//! PD torque at the end of the step, with aᵢ frozen at the start: θ̇⁺ = aᵀ·v⁺ and
+//! e(θ⁺) = e − κ·dt·θ̇⁺, where κ = de/d(−θ) is 1 outside the deadband and 0 inside it. With
+//! k = κ·kp:
+//! ```text
+//! τ⁺ = kp·e − kd·θ̇⁺ − k·dt·θ̇⁺ = kp·e − (kd + k·dt)·aᵀ·(v + dt·v̇),   v̇ = (v⁺ − v)/dt
+//! (M + Σ (kd·dt + k·dt²)·a·aᵀ)·v̇ = f + Σ a·(kp·e − (kd + k·dt)·θ̇) + Jᵀ·λ/dt
+//! ```
+//! So [`TreeServos::load`] adds (kd·dt + k·dt²)·a·aᵀ to the mass matrix (a diagonal entry for a
+//! coxa or femur servo, the (femur, knee) block for a tibia servo: inside the tree's sparsity,
+//! no fill-in) and the generalized force a·(kp·e − (kd + k·dt)·θ̇) to the right-hand side, both
+//! from the current position error and speed. The contact solve uses the same modified matrix,
+//! so the impulses see the servo's implicit stiffness. For one joint of inertia I this is
+//! backward Euler on the PD: stable for every dt, with an error O(dt).
+//!
+//! A servo is integrated implicitly when its start-of-step torque kp·e − kd·θ̇ lies within its
+//! torque–speed bounds ([`ServoBank::torque_split`]); otherwise it applies the explicit clamped
+//! torque (the bound) and adds nothing to the matrix. The switch is decided once per step.
+
+use super::armature::ArmatureTerms;
+use super::model::{BASE_DOFS, GenMat, GenVec, NJ, NQ, TreeModel};
+use crate::error::{Error, Result};
+use crate::servo::{ServoBank, ServoParams};
+
+/// How the servos' PD law is integrated over a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PdIntegration {
+    /// The clamped torque at the start-of-step state, held over the step.
+    Explicit,
+    /// The PD implicit while a servo is not saturated (see the module doc).
+    Implicit,
+}
+
+/// The servo shaft angles, speeds and each leg's transmission ratio at one state.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ServoState {
+    /// Shaft angles θ (rad), `JOINT_NAMES` order.
+    pub angle: [f64; NJ],
+    /// Shaft speeds θ̇ = aᵀ·v (rad/s).
+    pub speed: [f64; NJ],
+    /// Per leg, r = ∂knee/∂servo.
+    pub ratio: [f64; 4],
+}
+
+fn unstable(e: irondog_core::Error) -> Error {
+    Error::Unstable {
+        message: e.to_string(),
+    }
+}
+
+/// The servo state at (q, v). `ratio` gives each leg's r if known (the armature terms carry
+/// it); otherwise it is evaluated here. The knee is clamped into the six-bar's range, as
+/// `RobotWorld` reads it. An `Unstable` error if a leg angle is not finite.
+pub fn servo_state(
+    model: &TreeModel,
+    q: &[f64; NQ],
+    v: &GenVec,
+    ratio: Option<&[f64; 4]>,
+) -> Result<ServoState> {
+    let [lo, hi] = model.sixbar.knee_range();
+    let mut out = ServoState {
+        angle: [0.0; NJ],
+        speed: [0.0; NJ],
+        ratio: [1.0; 4],
+    };
+    for leg in 0..4 {
+        let i = 3 * leg;
+        let s = model.side[leg];
+        let (qf, k) = (q[7 + i + 1], q[7 + i + 2]);
+        if !(qf.is_finite() && k.is_finite()) {
+            return Err(Error::Unstable {
+                message: format!("leg {leg}'s femur or knee angle is not finite ({qf}, {k})"),
+            });
+        }
+        let f = s * qf;
+        let servo = model
+            .sixbar
+            .servo_from_knee(f, k.clamp(lo, hi))
+            .map_err(unstable)?;
+        let r = match ratio {
+            Some(r) => r[leg],
+            None => model
+                .sixbar
+                .transmission_ratio(f, servo)
+                .map_err(unstable)?,
+        };
+        let w = &v[BASE_DOFS + i..BASE_DOFS + i + 3];
+        out.angle[i] = q[7 + i];
+        out.angle[i + 1] = qf;
+        out.angle[i + 2] = servo;
+        out.speed[i] = w[0];
+        out.speed[i + 1] = w[1];
+        out.speed[i + 2] = w[2] / r - s * w[1];
+        out.ratio[leg] = r;
+    }
+    Ok(out)
+}
+
+/// The servo targets (rad) that hold the joint angles `joints` (`JOINT_NAMES` order): the
+/// coxa and femur angles themselves, and the tibia servo's angle for each knee.
+pub fn targets_for_joints(model: &TreeModel, joints: &[f64; NJ]) -> Result<[f64; NJ]> {
+    let mut t = *joints;
+    for leg in 0..4 {
+        let i = 3 * leg;
+        t[i + 2] = model
+            .sixbar
+            .servo_from_knee(model.side[leg] * joints[i + 1], joints[i + 2])?;
+    }
+    Ok(t)
+}
+
+/// The twelve servos of the tree: their law and latency line ([`ServoBank`]), the
+/// integration, and the terms of the last step.
+#[derive(Debug, Clone)]
+pub struct TreeServos {
+    bank: ServoBank,
+    integration: PdIntegration,
+    state: ServoState,
+    side: [f64; 4],
+    /// Per servo, the torque's constant part τ₀ (N·m): the applied torque is τ₀ − c·aᵀ·v⁺
+    /// (τ₀ = kp·e if implicit, the clamped torque if explicit).
+    tau0: [f64; NJ],
+    /// Per servo, its generalized force's magnitude in the right-hand side, τ₀ − c·θ̇ (N·m).
+    force: [f64; NJ],
+    /// Per servo, the implicit damping c = kd + k·dt (N·m·s/rad); 0 if explicit.
+    damping: [f64; NJ],
+}
+
+impl TreeServos {
+    /// Servos with `params`, integrated by `integration`, whose targets (the latency line
+    /// included) start at `targets` (rad). An error names a bad parameter or target.
+    pub fn new(
+        params: ServoParams,
+        integration: PdIntegration,
+        targets: &[f64; NJ],
+    ) -> Result<TreeServos> {
+        Ok(TreeServos {
+            bank: ServoBank::new(params, targets)?,
+            integration,
+            state: ServoState {
+                angle: [0.0; NJ],
+                speed: [0.0; NJ],
+                ratio: [1.0; 4],
+            },
+            side: [1.0; 4],
+            tau0: [0.0; NJ],
+            force: [0.0; NJ],
+            damping: [0.0; NJ],
+        })
+    }
+
+    /// Scale each servo's stall torque (`JOINT_NAMES` order); an error if not all > 0.
+    pub fn with_strength(mut self, strength: &[f64; NJ]) -> Result<TreeServos> {
+        self.bank = self.bank.with_strength(strength)?;
+        Ok(self)
+    }
+
+    /// The servo law and its latency line.
+    pub fn bank(&self) -> &ServoBank {
+        &self.bank
+    }
+
+    /// The integration.
+    pub fn integration(&self) -> PdIntegration {
+        self.integration
+    }
+
+    /// Command targets (rad) at a control step (they act after the latency).
+    pub fn command(&mut self, targets: &[f64; NJ]) -> Result<()> {
+        self.bank.command(targets)
+    }
+
+    /// Reset every target, the latency line included.
+    pub fn reset(&mut self, targets: &[f64; NJ]) {
+        self.bank.reset(targets);
+    }
+
+    /// The servo state read at the start of the last step.
+    pub fn state(&self) -> &ServoState {
+        &self.state
+    }
+
+    /// Whether each servo was integrated implicitly in the last step.
+    pub fn implicit(&self) -> [bool; NJ] {
+        self.damping.map(|c| c > 0.0)
+    }
+
+    /// Each servo's shaft torque (N·m) over the last step, for the end-of-step velocity `v`
+    /// (the stepper's v after the step): τ₀ − c·aᵀ·v for an implicit servo, the clamped
+    /// torque for an explicit one.
+    pub fn torques(&self, v: &GenVec) -> [f64; NJ] {
+        let mut out = self.tau0;
+        for leg in 0..4 {
+            let i = 3 * leg;
+            let w = &v[BASE_DOFS + i..BASE_DOFS + i + 3];
+            let speed = [
+                w[0],
+                w[1],
+                w[2] / self.state.ratio[leg] - self.side[leg] * w[1],
+            ];
+            for k in 0..3 {
+                out[i + k] -= self.damping[i + k] * speed[k];
+            }
+        }
+        out
+    }
+
+    /// Add the servos' terms of a step of `dt` at (q, v) to the mass matrix `h` and the
+    /// right-hand side `rhs` (generalized forces): the explicit clamped torques, or for an
+    /// unsaturated servo under [`PdIntegration::Implicit`] the implicit PD of the module doc.
+    /// `arm` supplies the knee ratios when the model has armature. An `Unstable` error if the
+    /// six-bar cannot be evaluated; `h` and `rhs` are then unchanged.
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "the stepper's state, its matrices and the step, passed as they are"
+    )]
+    pub fn load(
+        &mut self,
+        model: &TreeModel,
+        q: &[f64; NQ],
+        v: &GenVec,
+        arm: &ArmatureTerms,
+        dt: f64,
+        h: &mut GenMat,
+        rhs: &mut GenVec,
+    ) -> Result<()> {
+        let ratio = model.armature.map(|_| &arm.ratio);
+        let st = servo_state(model, q, v, ratio)?;
+        self.state = st;
+        self.side = model.side;
+        let p = self.bank.params();
+        let (kp, kd, deadband) = (p.kp, p.kd, p.deadband);
+        let targets = self.bank.active_targets();
+        for j in 0..NJ {
+            let (th, w) = (st.angle[j], st.speed[j]);
+            let (tau0, c) = match self.integration {
+                PdIntegration::Explicit => (self.bank.torque(j, th, w).unwrap_or(0.0), 0.0),
+                PdIntegration::Implicit => match self.bank.torque_split(j, th, w, kd) {
+                    Some((kp_e, true)) => {
+                        let e = targets[j] - th;
+                        let k = if deadband == 0.0 || e.abs() > deadband {
+                            kp
+                        } else {
+                            0.0
+                        };
+                        (kp_e, kd + k * dt)
+                    }
+                    Some((t, false)) => (t, 0.0),
+                    None => (0.0, 0.0),
+                },
+            };
+            self.tau0[j] = tau0;
+            self.force[j] = tau0 - c * w;
+            self.damping[j] = c;
+        }
+        for leg in 0..4 {
+            let i = 3 * leg;
+            let (c, f, k) = (BASE_DOFS + i, BASE_DOFS + i + 1, BASE_DOFS + i + 2);
+            let s = model.side[leg];
+            let r = st.ratio[leg];
+            let t = &self.force[i..i + 3];
+            rhs[c] += t[0];
+            rhs[f] += t[1] - s * t[2];
+            rhs[k] += t[2] / r;
+            // (kd·dt + k·dt²)·a·aᵀ = dt·c·a·aᵀ per servo.
+            let d = &self.damping[i..i + 3];
+            h[c][c] += dt * d[0];
+            h[f][f] += dt * (d[1] + d[2]);
+            h[f][k] -= dt * d[2] * s / r;
+            h[k][f] -= dt * d[2] * s / r;
+            h[k][k] += dt * d[2] / (r * r);
+        }
+        Ok(())
+    }
+}
