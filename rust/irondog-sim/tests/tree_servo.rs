@@ -1,5 +1,5 @@
-//! The servos in the `tree` stepper (`tree::servo_implicit`): the implicit PD's equation of
-//! motion, a single joint's step response against the exact solution (O(dt), stable at 20 ms
+//! The servos in the `tree` stepper (`tree::servo_implicit`): the servo readings and the
+//! explicit torques against the rapier world's, the implicit PD's equation of motion, a single joint's step response against the exact solution (O(dt), stable at 20 ms
 //! where the explicit law blows up), the standing robot on flat ground at 5 and 10 ms, bit-
 //! identical reruns and no heap allocation per step.
 
@@ -17,7 +17,7 @@ use irondog_sim::tree::{
     ArmatureTerms, ContactParams, Kinematics, NQ, NV, PdIntegration, Plane, TreeModel, TreeParams,
     TreeServos, TreeStepper,
 };
-use irondog_sim::{ServoParams, WorldParams};
+use irondog_sim::{RobotWorld, ServoParams, WorldParams};
 
 /// Counts heap allocations made by the current thread.
 struct Counting;
@@ -440,4 +440,63 @@ fn servo_steps_are_deterministic_and_do_not_allocate() {
     let after = ALLOCATIONS.with(|c| c.get());
     assert!(s.contacts().active.iter().all(|a| *a), "{:?}", s.contacts());
     assert_eq!(after - before, 0, "allocations in 10 steps");
+}
+
+/// The servo angles, speeds, explicit torques and their generalized forces equal the rapier
+/// world's at the start of its last physics step (0.1 s after its spawn, moving).
+#[test]
+fn explicit_servos_match_the_rapier_world() {
+    let robot = RobotModel::default();
+    let wp = WorldParams::new(&robot);
+    let Ok(mut w) = RobotWorld::new(&robot, wp.clone()) else {
+        panic!("the world builds");
+    };
+    let targets = w.servo_angles();
+    for _ in 0..20 {
+        if let Err(e) = w.step_physics() {
+            panic!("{e}");
+        }
+    }
+    let t = build(&robot, &TreeParams::from_world(&wp));
+    let mut q = t.standing_q(&robot, 0.2);
+    q[7..].copy_from_slice(&w.joint_positions());
+    let mut v = [0.0; NV];
+    v[6..].copy_from_slice(&w.joint_velocities());
+    let Ok(mut sv) = TreeServos::new(servo_params(&robot), EXPLICIT, &targets) else {
+        panic!("servos");
+    };
+    let Ok(arm) = ArmatureTerms::new(&t, &q, &v) else {
+        panic!("armature");
+    };
+    let (mut h, mut rhs) = ([[0.0; NV]; NV], [0.0; NV]);
+    if let Err(e) = sv.load(&t, &q, &v, &arm, wp.dt, &mut h, &mut rhs) {
+        panic!("{e}");
+    }
+    let worst = |a: &[f64], b: &[f64]| {
+        a.iter()
+            .zip(b)
+            .fold(0.0_f64, |m, (x, y)| m.max((x - y).abs()))
+    };
+    let st = sv.state();
+    let e = [
+        worst(&st.angle, &w.servo_angles()),
+        worst(&st.speed, &w.servo_velocities()),
+        worst(&sv.torques(&v), &w.servo_torques()),
+        worst(&rhs[6..], &w.joint_torques()),
+    ];
+    let speed = w
+        .servo_velocities()
+        .iter()
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    println!(
+        "against the rapier world (servo speeds up to {speed:.3} rad/s): angle {:.1e} rad, \
+         speed {:.1e} rad/s, torque {:.1e} N·m, joint torque {:.1e} N·m",
+        e[0], e[1], e[2], e[3]
+    );
+    assert!(speed > 0.01, "the world is at rest");
+    assert!(e.iter().all(|x| *x < 1e-9), "{e:?}");
+    assert!(
+        h.iter().flatten().all(|x| *x == 0.0),
+        "the explicit law adds to M"
+    );
 }
