@@ -1,7 +1,9 @@
-//! Iron Dog Mini in pure maths: the robot model, the Watt six-bar, leg and body kinematics,
-//! the 14-point Bezier gait and URDF export. No physics engine and no Python here.
+//! Iron Dog Mini in pure maths: the typed config, the robot model, the Watt six-bar, leg and
+//! body kinematics, the 14-point Bezier gait and URDF export. No physics engine and no Python
+//! here.
 #![warn(missing_docs)]
 
+pub mod config;
 pub mod error;
 pub mod gait;
 pub mod kinematics;

@@ -71,7 +71,7 @@ pub fn knee_limits(sixbar: &SixBar, stall_torque: f64, no_load_speed: f64) -> Re
 /// The robot's URDF.
 pub fn urdf(model: &RobotModel) -> Result<String> {
     let c = &model.config;
-    let sixbar = SixBar::new(c)?;
+    let sixbar = SixBar::new(c.sixbar_geometry())?;
     let (knee_effort, knee_velocity) =
         knee_limits(&sixbar, c.servo.stall_torque, c.servo.no_load_speed)?;
     let mut out = String::new();

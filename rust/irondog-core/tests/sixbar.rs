@@ -9,7 +9,7 @@ const DEG: f64 = std::f64::consts::PI / 180.0;
 
 fn shipped() -> (RobotConfig, SixBar) {
     let cfg = RobotConfig::iron_dog_mini();
-    let bar = SixBar::new(&cfg).expect("the shipped six-bar works over its range");
+    let bar = SixBar::new(cfg.sixbar_geometry()).expect("the shipped six-bar works over its range");
     (cfg, bar)
 }
 
@@ -384,6 +384,6 @@ fn validate_names_the_field() {
     let mut broken = cfg.clone();
     broken.sixbar.short_rod = 0.2;
     assert!(
-        matches!(SixBar::new(&broken), Err(Error::InvalidValue { field, .. }) if field == "sixbar.knee_range")
+        matches!(SixBar::new(broken.sixbar_geometry()), Err(Error::InvalidValue { field, .. }) if field == "sixbar.knee_range")
     );
 }

@@ -79,7 +79,7 @@ impl Robot {
             .collect::<Result<Vec<_>>>()?;
         let config = RobotConfig::with_overrides(toml_text, &overrides)?;
         let model = RobotModel::new(config);
-        let sixbar = SixBar::new(&model.config)?;
+        let sixbar = SixBar::new(model.config.sixbar_geometry())?;
         let gaits = [
             Gait::from_model(&model, "default")?,
             Gait::from_model(&model, "paper")?,

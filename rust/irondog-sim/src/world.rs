@@ -502,7 +502,7 @@ impl RobotWorld {
     pub fn new(model: &RobotModel, params: WorldParams) -> Result<RobotWorld> {
         params.validate()?;
         let substeps = params.substeps()?;
-        let sixbar = SixBar::new(&model.config)?;
+        let sixbar = SixBar::new(model.config.sixbar_geometry())?;
         let c = &model.config;
         let q0: [[f64; 3]; 4] = Leg::ALL.map(|leg| {
             let mut q = model.standing_q(leg);

@@ -1,0 +1,404 @@
+//! The trot task's config (the `[task]` table) and the reward terms its scales are named after;
+//! the observation layout is in [`crate::task`].
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Result, check_positive, check_value};
+
+/// The reward terms, in order: `reward_*` add, `cost_*` subtract (their scales are negative).
+/// Each is logged as `info["reward/<term>"]`; the reward is their sum.
+pub const REWARD_TERMS: [&str; 8] = [
+    "reward_tracking_lin_vel",
+    "reward_tracking_yaw_rate",
+    "cost_orientation",
+    "cost_height",
+    "cost_energy",
+    "cost_action_rate",
+    "cost_foot_slip",
+    "reward_alive",
+];
+
+/// The weight of each reward term (the `[task.reward.scales]` table). A term's contribution per
+/// control step is `scale · value`, with the values below; costs have negative scales.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardScales {
+    /// exp(−|v_xy,cmd − v_xy|² / σ²) (1). Default 1.0.
+    pub tracking_lin_vel: f64,
+    /// exp(−(ω_cmd − ω_z)² / σ_ω²) (1). Default 0.5.
+    pub tracking_yaw_rate: f64,
+    /// roll² + pitch² (rad²). Default −1.0.
+    pub orientation: f64,
+    /// (trunk height − standing height)² (m²). Default −50.0.
+    pub height: f64,
+    /// Σ|τ·ω| over the 12 servos (W). Default −1e-3.
+    pub energy: f64,
+    /// |a − a_prev|² over the 12 action components (1). Default −0.01.
+    pub action_rate: f64,
+    /// Σ over feet in contact of |v_foot,xy|² ((m/s)²). Default −1.0.
+    pub foot_slip: f64,
+    /// 1 per control step while not terminated (1). Default 0.2.
+    pub alive: f64,
+}
+
+impl RewardScales {
+    /// The scales in [`REWARD_TERMS`] order.
+    pub fn as_array(&self) -> [f64; 8] {
+        [
+            self.tracking_lin_vel,
+            self.tracking_yaw_rate,
+            self.orientation,
+            self.height,
+            self.energy,
+            self.action_rate,
+            self.foot_slip,
+            self.alive,
+        ]
+    }
+}
+
+/// The reward settings (the `[task.reward]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RewardConfig {
+    /// Width σ of the linear-velocity tracking kernel (m/s). Default 0.1.
+    pub tracking_sigma: f64,
+    /// Width σ_ω of the yaw-rate tracking kernel (rad/s). Default 0.3.
+    pub yaw_tracking_sigma: f64,
+    /// The term weights.
+    pub scales: RewardScales,
+}
+
+/// The command ranges sampled per episode (the `[task.commands]` table), uniform in each range.
+/// A range left unset is the gait's default command for that component (`[gait.<pattern>]`
+/// `default_vx`, `default_vy`, `default_yaw_rate`; zero for `stand`), so every gait works
+/// without settings; a range set outside the limits of the gait in use is a config error when
+/// the env is built ([`crate::RobotConfig::command_ranges`]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandConfig {
+    /// Forward speed range [min, max] (m/s). Default unset: the gait's `default_vx` (trot 0.2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vx: Option<[f64; 2]>,
+    /// Lateral speed range [min, max] (m/s). Default unset: the gait's `default_vy` (0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vy: Option<[f64; 2]>,
+    /// Yaw rate range [min, max] (rad/s). Default unset: the gait's `default_yaw_rate` (0).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub yaw_rate: Option<[f64; 2]>,
+    /// Heading hold gain k (1/s). Each control step the yaw-rate command becomes the sampled
+    /// yaw rate plus k times the heading error (the start heading advanced by the sampled yaw
+    /// rate, minus the trunk's yaw), within the gait's `max_yaw_rate`: the heading command of
+    /// legged_gym and Isaac Lab's velocity commands. 0 keeps the sampled yaw rate throughout.
+    /// Default 1.0.
+    pub heading_stiffness: f64,
+}
+
+/// The command ranges an env samples from: `[task.commands]` with its unset ranges filled in
+/// from the gait in use, checked against that gait's limits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandRanges {
+    /// Forward speed range [min, max] (m/s).
+    pub vx: [f64; 2],
+    /// Lateral speed range [min, max] (m/s).
+    pub vy: [f64; 2],
+    /// Yaw rate range [min, max] (rad/s).
+    pub yaw_rate: [f64; 2],
+}
+
+/// How actions map to targets (the `[task.action]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionConfig {
+    /// `residual_foot`: an action of ±1 moves a foot target by this much along each trunk axis
+    /// (m). Default 0.03.
+    pub foot_scale: f64,
+    /// `residual_joint`: an action of ±1 moves a joint target by this much (rad). Default 0.3.
+    pub joint_scale: f64,
+}
+
+/// When an episode ends (the `[task.termination]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerminationConfig {
+    /// A fall: the trunk centre below this height above the ground (m). Default 0.10.
+    pub min_height: f64,
+    /// A fall: |roll| or |pitch| above this (rad). Default 1.0472 (60°).
+    pub max_tilt: f64,
+}
+
+/// The IMU (an MPU6050) and servo-encoder models (the `[task.sensors]` table). Each channel has
+/// white noise (a normal draw per control step) and a bias drawn once per episode, uniform in
+/// ± the stated bound.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorConfig {
+    /// Roll/pitch noise, standard deviation (rad). Default 0.0035 (0.2°).
+    pub roll_pitch_noise: f64,
+    /// Roll/pitch bias bound (rad). Default 0.0209 (1.2°, the paper's standing reading, Fig. 22).
+    pub roll_pitch_bias: f64,
+    /// Gyro noise, standard deviation (rad/s). Default 0.01.
+    pub gyro_noise: f64,
+    /// Gyro bias bound (rad/s). Default 0.01.
+    pub gyro_bias: f64,
+    /// Accelerometer noise, standard deviation (m/s²). Default 0.05.
+    pub accel_noise: f64,
+    /// Accelerometer bias bound (m/s²). Default 0.1.
+    pub accel_bias: f64,
+    /// Servo encoder angle noise, standard deviation (rad). Default 0.002.
+    pub encoder_noise: f64,
+    /// Servo encoder speed noise, standard deviation (rad/s). Default 0.05.
+    pub encoder_velocity_noise: f64,
+}
+
+/// The terrains' shapes (the `[task.terrain]` table). Which terrain an env uses is its
+/// `terrain` argument (`flat`, `rough`, `slope` or `tilt`); these are their dimensions.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TerrainConfig {
+    /// `rough`: the largest height of the seeded heightfield above or below zero (m). Default
+    /// 0.02; at most 0.05.
+    pub rough_amplitude: f64,
+    /// `rough`: the spacing of the random control heights (m); the surface between them is
+    /// smooth (bicubic). Default 0.15.
+    pub rough_wavelength: f64,
+    /// `rough`: the heightfield's cell size (m). Default 0.03.
+    pub rough_cell: f64,
+    /// `rough`: the side of the square heightfield, centred on the start (m). Default 8.0.
+    pub rough_size: f64,
+    /// `slope`: the ground's incline about the y axis, uphill along +x (rad). Default 0.0873 (5°).
+    pub slope_angle: f64,
+    /// `tilt`: the platform's largest roll and pitch (rad). Default 0.2618 (15°, the balance
+    /// scenario of Figs. 19–20).
+    pub tilt_amplitude: f64,
+    /// `tilt`: the period of the roll and pitch schedule (s). Default 8.0.
+    pub tilt_period: f64,
+}
+
+/// Per-episode domain randomization (the `[task.randomization]` table), seeded per env. The
+/// defaults switch every item off.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RandomizationConfig {
+    /// Ground friction coefficient range [min, max] (1). Default [1.0, 1.0].
+    pub friction: [f64; 2],
+    /// Each link's mass is scaled by 1 + u, u uniform in ± this (fraction). Default 0.
+    pub link_mass: f64,
+    /// A trunk payload uniform in [0, this] (kg). Default 0.
+    pub payload: f64,
+    /// Each servo's stall torque is scaled by 1 + u, u uniform in ± this (fraction). Default 0.
+    pub servo_strength: f64,
+    /// The servos' proportional gain `servo.kp` is scaled by 1 + u, u uniform in ± this, one
+    /// draw per episode for all 12 (fraction). Default 0.
+    pub servo_kp: f64,
+    /// The servos' derivative gain `servo.kd` is scaled by 1 + u, u uniform in ± this, one draw
+    /// per episode for all 12 (fraction). Default 0.
+    pub servo_kd: f64,
+    /// The servos' armature `servo.armature` is scaled by 1 + u, u uniform in ± this, one draw
+    /// per episode for all 12 (fraction). Default 0.
+    pub servo_armature: f64,
+    /// Command latency range [min, max] in control steps, uniform over the whole numbers in
+    /// it. Default unset: `servo.latency` every episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub latency: Option<[u32; 2]>,
+    /// The servos' deadband range [min, max] (rad), one uniform draw per episode shared by all
+    /// 12. Default unset: `servo.deadband` every episode.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub servo_deadband: Option<[f64; 2]>,
+    /// Pushes: the expected number per second (1/s), at uniformly random control steps.
+    /// Default 0.
+    pub push_rate: f64,
+    /// Pushes: the largest horizontal trunk velocity kick, uniform in magnitude and direction
+    /// (m/s). Default 0.3.
+    pub push_velocity: f64,
+}
+
+/// The trot task (the `[task]` table).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TaskConfig {
+    /// Control step (s): 50 Hz, the paper's 20 ms sensor period. Default 0.02.
+    pub control_dt: f64,
+    /// Physics step (s); `control_dt` must be a whole number of them. Default 0.005, the
+    /// largest step at which the default servo law stands and trots (docs/performance.md).
+    pub physics_dt: f64,
+    /// Episode length limit in control steps (truncation). Default 1000 (20 s).
+    pub max_episode_steps: u32,
+    /// Commands.
+    pub commands: CommandConfig,
+    /// Action scaling.
+    pub action: ActionConfig,
+    /// Termination.
+    pub termination: TerminationConfig,
+    /// Reward.
+    pub reward: RewardConfig,
+    /// Sensor noise and bias.
+    pub sensors: SensorConfig,
+    /// Terrain dimensions.
+    pub terrain: TerrainConfig,
+    /// Domain randomization.
+    pub randomization: RandomizationConfig,
+}
+
+fn ordered(field: &str, r: [f64; 2]) -> Result<()> {
+    check_value(
+        field,
+        r[0],
+        r[1].is_finite() && r[0] <= r[1],
+        "[min, max] with min <= max",
+    )
+}
+
+impl RandomizationConfig {
+    /// The latency range [min, max] (control steps): `latency`, or `[nominal, nominal]` when
+    /// it is unset (`nominal` is `servo.latency`).
+    pub fn latency_range(&self, nominal: u32) -> [u32; 2] {
+        self.latency.unwrap_or([nominal, nominal])
+    }
+}
+
+impl TaskConfig {
+    /// Check every value.
+    pub fn validate(&self) -> Result<()> {
+        check_positive("task.control_dt", self.control_dt)?;
+        check_positive("task.physics_dt", self.physics_dt)?;
+        let substeps = self.control_dt / self.physics_dt;
+        check_value(
+            "task.physics_dt",
+            self.physics_dt,
+            (substeps - substeps.round()).abs() < 1e-9 && substeps.round() >= 1.0,
+            &format!(
+                "a step that divides task.control_dt = {} s into a whole number of steps",
+                self.control_dt
+            ),
+        )?;
+        check_value(
+            "task.max_episode_steps",
+            f64::from(self.max_episode_steps),
+            self.max_episode_steps >= 1,
+            "at least 1",
+        )?;
+        for (key, r) in [
+            ("vx", self.commands.vx),
+            ("vy", self.commands.vy),
+            ("yaw_rate", self.commands.yaw_rate),
+        ] {
+            if let Some(r) = r {
+                ordered(&format!("task.commands.{key}"), r)?;
+            }
+        }
+        check_value(
+            "task.commands.heading_stiffness",
+            self.commands.heading_stiffness,
+            self.commands.heading_stiffness >= 0.0,
+            "a finite number >= 0 (1/s)",
+        )?;
+        check_positive("task.action.foot_scale", self.action.foot_scale)?;
+        check_positive("task.action.joint_scale", self.action.joint_scale)?;
+        check_positive("task.termination.min_height", self.termination.min_height)?;
+        check_positive("task.termination.max_tilt", self.termination.max_tilt)?;
+        check_positive("task.reward.tracking_sigma", self.reward.tracking_sigma)?;
+        check_positive(
+            "task.reward.yaw_tracking_sigma",
+            self.reward.yaw_tracking_sigma,
+        )?;
+        let sn = &self.sensors;
+        for (key, v) in [
+            ("roll_pitch_noise", sn.roll_pitch_noise),
+            ("roll_pitch_bias", sn.roll_pitch_bias),
+            ("gyro_noise", sn.gyro_noise),
+            ("gyro_bias", sn.gyro_bias),
+            ("accel_noise", sn.accel_noise),
+            ("accel_bias", sn.accel_bias),
+            ("encoder_noise", sn.encoder_noise),
+            ("encoder_velocity_noise", sn.encoder_velocity_noise),
+        ] {
+            check_value(
+                &format!("task.sensors.{key}"),
+                v,
+                v >= 0.0,
+                "a finite number >= 0",
+            )?;
+        }
+        let t = &self.terrain;
+        check_value(
+            "task.terrain.rough_amplitude",
+            t.rough_amplitude,
+            (0.0..=0.05).contains(&t.rough_amplitude),
+            "a number in [0, 0.05] (m)",
+        )?;
+        check_positive("task.terrain.rough_wavelength", t.rough_wavelength)?;
+        check_positive("task.terrain.rough_cell", t.rough_cell)?;
+        check_value(
+            "task.terrain.rough_size",
+            t.rough_size,
+            t.rough_size >= 4.0 * t.rough_wavelength && t.rough_size / t.rough_cell <= 2048.0,
+            "at least 4 wavelengths and at most 2048 cells across (m)",
+        )?;
+        check_value(
+            "task.terrain.slope_angle",
+            t.slope_angle,
+            t.slope_angle.abs() < 0.5,
+            "a number in (-0.5, 0.5) (rad)",
+        )?;
+        check_value(
+            "task.terrain.tilt_amplitude",
+            t.tilt_amplitude,
+            (0.0..0.5).contains(&t.tilt_amplitude),
+            "a number in [0, 0.5) (rad)",
+        )?;
+        check_positive("task.terrain.tilt_period", t.tilt_period)?;
+        let r = &self.randomization;
+        check_value(
+            "task.randomization.friction",
+            r.friction[0],
+            r.friction[0] > 0.0 && r.friction[1].is_finite() && r.friction[0] <= r.friction[1],
+            "[min, max] with 0 < min <= max",
+        )?;
+        for (key, v, hi) in [
+            ("link_mass", r.link_mass, 0.9),
+            ("servo_strength", r.servo_strength, 0.9),
+            ("servo_kp", r.servo_kp, 0.9),
+            ("servo_kd", r.servo_kd, 0.9),
+            ("servo_armature", r.servo_armature, 0.9),
+            ("payload", r.payload, 20.0),
+            ("push_rate", r.push_rate, 10.0),
+            ("push_velocity", r.push_velocity, 5.0),
+        ] {
+            check_value(
+                &format!("task.randomization.{key}"),
+                v,
+                (0.0..=hi).contains(&v),
+                &format!("a number in [0, {hi}]"),
+            )?;
+        }
+        if let Some(d) = r.servo_deadband {
+            check_value(
+                "task.randomization.servo_deadband",
+                d[0],
+                d[0] >= 0.0 && d[1].is_finite() && d[0] <= d[1] && d[1] <= 0.1,
+                "[min, max] (rad) with 0 <= min <= max <= 0.1",
+            )?;
+        }
+        if let Some(lat) = r.latency {
+            check_value(
+                "task.randomization.latency",
+                f64::from(lat[0]),
+                lat[0] <= lat[1] && lat[1] <= 10,
+                "[min, max] control steps with min <= max <= 10",
+            )?;
+        }
+        for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
+            let key = name
+                .trim_start_matches("reward_")
+                .trim_start_matches("cost_");
+            check_value(
+                &format!("task.reward.scales.{key}"),
+                v,
+                true,
+                "a finite number",
+            )?;
+        }
+        Ok(())
+    }
+}
