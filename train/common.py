@@ -192,6 +192,30 @@ def scenario_kwargs(
     return kw
 
 
+def scenario_from_flags(
+    base: Mapping[str, Any], args: Any, base_dir: Path | None = None
+) -> dict[str, Any]:
+    """:func:`scenario_kwargs` of ``base`` with the scenario flags the scripts share (``terrain``,
+    ``action_mode``, ``gait``, ``max_episode_steps`` and ``config_override`` of ``args``)."""
+    return scenario_kwargs(
+        base,
+        terrain=args.terrain,
+        action_mode=args.action_mode,
+        gait=args.gait,
+        max_episode_steps=args.max_episode_steps,
+        overrides=parse_overrides(args.config_override),
+        base_dir=base_dir,
+    )
+
+
+def check_lower_bounds(values: Sequence[tuple[str, int | None, int]]) -> None:
+    """``ValueError`` naming the first ``(name, value, lowest)`` whose value is below its lowest
+    (``None`` values are unset flags and pass)."""
+    for name, value, lo in values:
+        if value is not None and value < lo:
+            raise ValueError(f"{name}: expected ≥ {lo}, got {value}")
+
+
 def describe_scenario(kw: Mapping[str, Any]) -> str:
     """One line per part of a scenario, for printing."""
     head = ", ".join(

@@ -43,8 +43,8 @@ with extra_hint("train", "train/evaluate.py"):
         DEFAULT_HYPERPARAMS,
         describe_scenario,
         load_hyperparams,
-        parse_overrides,
         read_yaml,
+        scenario_from_flags,
         scenario_kwargs,
         write_json,
     )
@@ -658,15 +658,7 @@ def scenario(args: Args) -> tuple[dict[str, Any], str]:
     else:
         base = load_hyperparams(args.hyperparams, args.env_id).get("env_kwargs", {}) or {}
         source, base_dir = f"{args.hyperparams} ({args.env_id})", args.hyperparams.parent
-    kw = scenario_kwargs(
-        base,
-        terrain=args.terrain,
-        action_mode=args.action_mode,
-        gait=args.gait,
-        max_episode_steps=args.max_episode_steps,
-        overrides=parse_overrides(args.config_override),
-        base_dir=base_dir,
-    )
+    kw = scenario_from_flags(base, args, base_dir)
     given = [
         f"--{name.replace('_', '-')}"
         for name in ("terrain", "action_mode", "gait", "max_episode_steps")

@@ -36,10 +36,12 @@ with extra_hint("train", "train/train_rllib.py"):
         DEFAULT_HYPERPARAMS,
         HERE,
         REPO,
+        check_lower_bounds,
         describe_scenario,
         load_hyperparams,
         parse_overrides,
         read_yaml,
+        scenario_from_flags,
         scenario_kwargs,
         write_json,
         write_yaml,
@@ -177,17 +179,17 @@ def check_hyperparams(hp: dict[str, Any]) -> None:
 
 
 def _check_args(args: Args) -> None:
-    for name, value, lo in (
-        ("total_timesteps", args.total_timesteps, 1),
-        ("num_env_runners", args.num_env_runners, 0),
-        ("num_envs_per_env_runner", args.num_envs_per_env_runner, 1),
-        ("checkpoint_freq", args.checkpoint_freq, 0),
-        ("num_cpus", args.num_cpus, 1),
-        ("num_threads", args.num_threads, 0),
-        ("torch_threads", args.torch_threads, 1),
-    ):
-        if value is not None and value < lo:
-            raise ValueError(f"{name}: expected ≥ {lo}, got {value}")
+    check_lower_bounds(
+        [
+            ("total_timesteps", args.total_timesteps, 1),
+            ("num_env_runners", args.num_env_runners, 0),
+            ("num_envs_per_env_runner", args.num_envs_per_env_runner, 1),
+            ("checkpoint_freq", args.checkpoint_freq, 0),
+            ("num_cpus", args.num_cpus, 1),
+            ("num_threads", args.num_threads, 0),
+            ("torch_threads", args.torch_threads, 1),
+        ]
+    )
     if args.seed is not None and not 0 <= args.seed < SEED_END:
         raise ValueError(f"seed: expected an integer in [0, 2**32), got {args.seed}")
 
@@ -209,15 +211,7 @@ def _new_plan(args: Args) -> Plan:
     if args.num_envs_per_env_runner is not None:
         hp["num_envs_per_env_runner"] = args.num_envs_per_env_runner
     check_hyperparams(hp)
-    env_kwargs = scenario_kwargs(
-        base,
-        terrain=args.terrain,
-        action_mode=args.action_mode,
-        gait=args.gait,
-        max_episode_steps=args.max_episode_steps,
-        overrides=parse_overrides(args.config_override),
-        base_dir=base_dir,
-    )
+    env_kwargs = scenario_from_flags(base, args, base_dir)
     seed = args.seed if args.seed is not None else 0
     run_dir = args.run_dir if args.run_dir is not None else _default_run_dir(seed)
     if run_dir.exists() and not run_dir.is_dir():
