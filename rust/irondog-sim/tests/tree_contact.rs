@@ -3,9 +3,6 @@
 //! friction on a slope (holds at μ = 1, slides at μ = 0.05), no impulse above the ground,
 //! bit-identical reruns, and no heap allocation per step.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use irondog_core::RobotModel;
 use irondog_sim::WorldParams;
 use irondog_sim::rng::Rng;
@@ -17,25 +14,8 @@ use irondog_sim::tree::{
     ContactParams, Kinematics, NQ, NV, Plane, TreeModel, TreeParams, TreeStepper,
 };
 
-/// Counts heap allocations made by the current thread.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 /// The step (s).
 const DT: f64 = 1e-3;
@@ -334,14 +314,14 @@ fn a_step_does_not_allocate() {
     for _ in 0..20 {
         step_pd(&mut s, &stand);
     }
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = counting_alloc::allocations();
     for _ in 0..100 {
         let tau = pd(&stand, s.q(), s.v());
         if s.step(&tau).is_err() {
             panic!("step failed");
         }
     }
-    let after = ALLOCATIONS.with(Cell::get);
+    let after = counting_alloc::allocations();
     assert!(s.contacts().active.iter().all(|a| *a));
     assert_eq!(after - before, 0, "heap allocations in 100 steps");
 }

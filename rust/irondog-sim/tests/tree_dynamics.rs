@@ -8,9 +8,6 @@
     reason = "matrix checks index rows and columns"
 )]
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use irondog_core::RobotModel;
 use irondog_core::kinematics::leg_fk;
 use irondog_core::names::Leg;
@@ -27,25 +24,8 @@ use irondog_sim::tree::{ArmatureTerms, Kinematics, Ltdl, NQ, NV, TreeModel, Tree
 use irondog_sim::{RobotWorld, WorldParams};
 use nalgebra::{SMatrix, SVector, Vector6};
 
-/// Counts heap allocations made by the current thread.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 type M18 = SMatrix<f64, 18, 18>;
 type V18 = SVector<f64, 18>;
@@ -424,7 +404,7 @@ fn the_dynamics_do_not_allocate() {
     let mut rng = Rng::new(9);
     let (q, v) = random_state(&robot, &mut rng);
     let tau = [0.1; NV];
-    let before = ALLOCATIONS.with(Cell::get);
+    let before = counting_alloc::allocations();
     let mut sink = 0.0;
     for _ in 0..10 {
         let kin = Kinematics::new(&t, &q, &v);
@@ -443,7 +423,7 @@ fn the_dynamics_do_not_allocate() {
         let r = inverse_dynamics(&t, &kin, &arm, &a);
         sink += x[0] + r[0] + kin.foot_positions(&t)[0].x + kin.momentum(&t).f.x;
     }
-    let after = ALLOCATIONS.with(Cell::get);
+    let after = counting_alloc::allocations();
     assert!(sink.is_finite());
     assert_eq!(after - before, 0, "heap allocations in the dynamics");
 }

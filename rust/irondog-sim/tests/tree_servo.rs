@@ -3,9 +3,6 @@
 //! where the explicit law blows up), the standing robot on flat ground at 5 and 10 ms, bit-
 //! identical reruns and no heap allocation per step.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use irondog_core::RobotModel;
 use irondog_sim::tree::contact::foot_contact_point;
 use irondog_sim::tree::crba::mass_matrix;
@@ -19,25 +16,8 @@ use irondog_sim::tree::{
 };
 use irondog_sim::{RobotWorld, ServoParams, WorldParams};
 
-/// Counts heap allocations made by the current thread.
-struct Counting;
-
-thread_local! {
-    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+#[path = "common/counting_alloc.rs"]
+mod counting_alloc;
 
 const IMPLICIT: PdIntegration = PdIntegration::Implicit;
 const EXPLICIT: PdIntegration = PdIntegration::Explicit;
@@ -431,13 +411,13 @@ fn servo_steps_are_deterministic_and_do_not_allocate() {
         }
     }
     let targets: [f64; 12] = std::array::from_fn(|j| sv.bank().active_targets()[j]);
-    let before = ALLOCATIONS.with(|c| c.get());
+    let before = counting_alloc::allocations();
     for _ in 0..10 {
         if sv.command(&targets).is_err() || s.step_with_servos(&[0.0; NV], &mut sv).is_err() {
             panic!("step failed");
         }
     }
-    let after = ALLOCATIONS.with(|c| c.get());
+    let after = counting_alloc::allocations();
     assert!(s.contacts().active.iter().all(|a| *a), "{:?}", s.contacts());
     assert_eq!(after - before, 0, "allocations in 10 steps");
 }
