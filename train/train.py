@@ -98,6 +98,12 @@ SEED_END = 2**32
 """Seeds are below this (SB3's ``set_random_seed`` seeds numpy's legacy generator)."""
 
 
+def check_seed(seed: int | None) -> None:
+    """``ValueError`` unless ``seed`` is unset or in [0, :data:`SEED_END`)."""
+    if seed is not None and not 0 <= seed < SEED_END:
+        raise ValueError(f"seed: expected an integer in [0, 2**32), got {seed}")
+
+
 @dataclass
 class Args:
     """Train PPO on irondog/Trot-v0 (IronDogVecEnv + VecNormalize)."""
@@ -304,8 +310,7 @@ def _check_args(args: Args) -> None:
             ("torch_threads", args.torch_threads, 1),
         ]
     )
-    if args.seed is not None and not 0 <= args.seed < SEED_END:
-        raise ValueError(f"seed: expected an integer in [0, 2**32), got {args.seed}")
+    check_seed(args.seed)
 
 
 def _new_plan(args: Args) -> Plan:

@@ -46,7 +46,7 @@ with extra_hint("train", "train/train_rllib.py"):
         write_json,
         write_yaml,
     )
-    from train import SEED_END, SEED_STATE, session_seed
+    from train import SEED_STATE, check_seed, session_seed
 
 DEFAULT_RLLIB_HYPERPARAMS = HERE / "hyperparams" / "rllib.yml"
 """The RLlib hyperparameter file."""
@@ -190,8 +190,7 @@ def _check_args(args: Args) -> None:
             ("torch_threads", args.torch_threads, 1),
         ]
     )
-    if args.seed is not None and not 0 <= args.seed < SEED_END:
-        raise ValueError(f"seed: expected an integer in [0, 2**32), got {args.seed}")
+    check_seed(args.seed)
 
 
 def _new_plan(args: Args) -> Plan:

@@ -70,30 +70,6 @@ MODULE_ID = "default_policy"
 
 _SEED_END = 2**64
 
-HYPERPARAM_KEYS = (
-    "n_timesteps",
-    "num_env_runners",
-    "num_envs_per_env_runner",
-    "train_batch_size",
-    "minibatch_size",
-    "num_epochs",
-    "gamma",
-    "lambda_",
-    "lr",
-    "clip_param",
-    "vf_clip_param",
-    "entropy_coeff",
-    "vf_loss_coeff",
-    "grad_clip",
-    "use_kl_loss",
-    "kl_coeff",
-    "kl_target",
-    "model",
-    "log_std_init",
-    "normalize_obs",
-)
-"""The keys of a train/hyperparams/rllib.yml block (besides ``env_kwargs``)."""
-
 TRAINING_KEYS = (
     "minibatch_size",
     "num_epochs",
@@ -110,6 +86,18 @@ TRAINING_KEYS = (
     "kl_target",
 )
 """The hyperparameters passed to ``PPOConfig.training`` as they are."""
+
+HYPERPARAM_KEYS = (
+    "n_timesteps",
+    "num_env_runners",
+    "num_envs_per_env_runner",
+    "train_batch_size",
+    *TRAINING_KEYS,
+    "model",
+    "log_std_init",
+    "normalize_obs",
+)
+"""The keys of a train/hyperparams/rllib.yml block (besides ``env_kwargs``)."""
 
 
 def sub_env_seeds(seed: int, num_envs: int) -> list[int]:
