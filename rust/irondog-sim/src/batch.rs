@@ -250,11 +250,10 @@ impl BatchSim {
             self.truncated[i] = u8::from(info.truncated);
             self.sim_unstable[i] = u8::from(info.sim_unstable);
         }
-        let first = self.failures.iter().position(Option::is_some);
         let mut error = None;
         for (i, f) in self.failures.iter_mut().enumerate() {
             if let Some(e) = f.take()
-                && Some(i) == first
+                && error.is_none()
             {
                 error = Some(match e {
                     Error::StepFailed { step, source, .. } => Error::StepFailed {

@@ -144,15 +144,6 @@ impl Env {
         base.control_dt = cfg.control_dt;
         base.dt = cfg.physics_dt;
         base.validate()?;
-        if base.servo.latency_steps > 10 {
-            return Err(Error::InvalidParameter {
-                name: "servo.latency_steps".to_string(),
-                message: format!(
-                    "must be at most 10 control steps, got {}",
-                    base.servo.latency_steps
-                ),
-            });
-        }
         let feet = kinematics::standing_feet(model);
         let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
         let standing_height = -lowest + model.config.legs.foot_radius;
@@ -193,7 +184,7 @@ impl Env {
         let mut rng = Rng::new(seed);
         let command = sample_command(&self.ranges, &mut rng);
         let sensors = Sensors::new_episode(&self.cfg.sensors, &mut rng);
-        // At most 10 (checked by `new`).
+        // At most 10 (`ServoParams::validate`, through `WorldParams::validate` in `new`).
         let nominal_latency = u32::try_from(self.base.servo.latency_steps).unwrap_or(10);
         let episode = Episode::draw(&self.cfg.randomization, nominal_latency, &mut rng);
         let mut p = self.base.clone();

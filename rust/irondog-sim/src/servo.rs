@@ -91,6 +91,15 @@ impl ServoParams {
         check("kd", self.kd, false)?;
         check("armature", self.armature, false)?;
         check("deadband", self.deadband, false)?;
+        if self.latency_steps > 10 {
+            return Err(Error::InvalidParameter {
+                name: "servo.latency_steps".to_string(),
+                message: format!(
+                    "must be at most 10 control steps, got {}",
+                    self.latency_steps
+                ),
+            });
+        }
         Ok(())
     }
 
