@@ -20,7 +20,7 @@ use irondog_sim::batch::ACTION_SIZE;
 use irondog_sim::env::N_REWARD_TERMS;
 use irondog_sim::task::ActionMode;
 use irondog_sim::terrain::TerrainKind;
-use irondog_sim::{BatchSim as Batch, EnvOptions};
+use irondog_sim::{BatchSim as Batch, EnvOptions, Physics};
 
 /// A shape as Python prints a tuple: `(12,)`, `(64, 12)`.
 fn shape_str(shape: &[usize]) -> String {
@@ -299,7 +299,7 @@ impl BatchSim {
     }
 
     /// Env `index`'s world, checked.
-    fn world(&self, index: i64) -> Result<&irondog_sim::world::RobotWorld> {
+    fn world(&self, index: i64) -> Result<&irondog_sim::World> {
         let n = self.sim.num_envs();
         let e = usize::try_from(index)
             .ok()
@@ -319,7 +319,7 @@ impl BatchSim {
         &self,
         py: Python<'py>,
         width: usize,
-        f: impl Fn(&irondog_sim::world::RobotWorld) -> Vec<f64>,
+        f: impl Fn(&irondog_sim::World) -> Vec<f64>,
     ) -> Result<Bound<'py, PyArray2<f32>>> {
         let mut out = Vec::with_capacity(width * self.sim.num_envs());
         for e in self.sim.envs() {

@@ -14,6 +14,7 @@ use irondog_core::task::{CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
+use crate::physics::{Physics, World};
 use crate::randomize::{self, Episode};
 use crate::rng::Rng;
 use crate::sensors::Sensors;
@@ -22,7 +23,7 @@ use crate::task::{
     sample_command, write_observation,
 };
 use crate::terrain::{Heightfield, TerrainKind};
-use crate::world::{Ground, RobotWorld, WorldParams};
+use crate::world::{Ground, WorldParams};
 
 /// The number of reward terms (`REWARD_TERMS`).
 pub const N_REWARD_TERMS: usize = 8;
@@ -92,7 +93,7 @@ pub struct Env {
     opts: EnvOptions,
     base: WorldParams,
     standing_height: f64,
-    world: Option<RobotWorld>,
+    world: Option<World>,
     rng: Rng,
     /// The command of the next step: the sampled one with the heading hold's yaw rate.
     command: Command,
@@ -210,7 +211,7 @@ impl Env {
         };
         let noise = self.opts.joint_noise;
         p.joint_offset = std::array::from_fn(|_| rng.range(-noise, noise));
-        let world = RobotWorld::new(&self.model, p)?;
+        let world = World::new(&self.model, p)?;
         self.x0 = world.trunk_position()[0];
         self.targets = world.joint_positions();
         self.prev_linvel = v3(world.trunk_linvel());
@@ -321,12 +322,12 @@ impl Env {
     }
 
     /// The world (`None` before the first reset).
-    pub fn world(&self) -> Option<&RobotWorld> {
+    pub fn world(&self) -> Option<&World> {
         self.world.as_ref()
     }
 
     /// The world, mutable (tests and perturbations).
-    pub fn world_mut(&mut self) -> Option<&mut RobotWorld> {
+    pub fn world_mut(&mut self) -> Option<&mut World> {
         self.world.as_mut()
     }
 

@@ -6,6 +6,7 @@
 pub mod batch;
 pub mod env;
 pub mod error;
+pub mod physics;
 pub mod randomize;
 pub mod rng;
 pub mod sensors;
@@ -18,5 +19,6 @@ pub mod world;
 pub use batch::BatchSim;
 pub use env::{Env, EnvOptions, StepInfo};
 pub use error::{Error, Result};
+pub use physics::{Physics, World};
 pub use servo::{ServoBank, ServoParams};
 pub use world::{Formulation, Ground, RobotWorld, WorldParams};

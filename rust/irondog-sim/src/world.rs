@@ -117,6 +117,8 @@ use rapier3d::parry::utils::Array2;
 use crate::error::{Error, Result};
 use crate::servo::{ServoBank, ServoParams};
 use crate::terrain::{Heightfield, slope_height, tilt_at};
+use crate::tree::PdIntegration;
+use irondog_core::config::EngineKind;
 
 /// The default gain β of the anchored foot friction ([`WorldParams::foot_anchor`]): the share
 /// of a stance foot's offset from its anchor that its friction constraint is asked to undo per
@@ -208,6 +210,11 @@ pub struct WorldParams {
     /// velocity errors do not add up into creep; a foot whose friction is at the Coulomb limit
     /// slides and its anchor follows it. `None`: rapier's friction alone (it holds no anchor).
     pub foot_anchor: Option<f64>,
+    /// The engine that builds and steps the world. Default: the config's `physics.engine`.
+    pub engine: EngineKind,
+    /// How the tree engine integrates the servos' PD (`physics.tree.implicit_pd`); the rapier
+    /// engine's is [`WorldParams::servo_integration`]. Default: implicit.
+    pub tree_pd: PdIntegration,
 }
 
 /// How the servo law τ = kp·e − kd·ṡ is integrated over a physics step (see the module doc).
@@ -252,6 +259,12 @@ impl WorldParams {
             joint_offset: [0.0; 12],
             servo_integration: ServoIntegration::Explicit,
             foot_anchor: Some(FOOT_ANCHOR_GAIN),
+            engine: model.config.physics.engine,
+            tree_pd: if model.config.physics.tree.implicit_pd {
+                PdIntegration::Implicit
+            } else {
+                PdIntegration::Explicit
+            },
         }
     }
 

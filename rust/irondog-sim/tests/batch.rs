@@ -3,6 +3,7 @@
 
 use irondog_core::RobotModel;
 use irondog_core::task::OBS_SIZE;
+use irondog_sim::Physics;
 use irondog_sim::batch::ACTION_SIZE;
 use irondog_sim::rng::Rng;
 use irondog_sim::{BatchSim, EnvOptions, Error, Result};

@@ -6,6 +6,7 @@ use irondog_core::Error as CoreError;
 use irondog_core::gait::Pattern;
 use irondog_core::task::OBS_SIZE;
 use irondog_core::{RobotConfig, RobotModel};
+use irondog_sim::Physics;
 use irondog_sim::rng::Rng;
 use irondog_sim::task::ActionMode;
 use irondog_sim::terrain::TerrainKind;

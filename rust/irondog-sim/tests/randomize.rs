@@ -1,6 +1,7 @@
 //! Domain randomization: off by default, within its ranges when on, seeded.
 
 use irondog_core::RobotConfig;
+use irondog_sim::Physics;
 use irondog_sim::randomize::{Episode, push};
 use irondog_sim::rng::Rng;
 

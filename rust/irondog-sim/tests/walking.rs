@@ -10,6 +10,7 @@
 
 use irondog_core::RobotModel;
 use irondog_core::task::OBS_SIZE;
+use irondog_sim::Physics;
 use irondog_sim::rng::Rng;
 use irondog_sim::{Env, EnvOptions, Result, RobotWorld, WorldParams};
 

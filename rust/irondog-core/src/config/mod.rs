@@ -3,6 +3,7 @@
 //! nothing but the crate's errors, so the maths modules can take their own tables from it.
 
 pub mod gait;
+pub mod physics;
 pub mod sixbar;
 pub mod task;
 
@@ -11,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result, check_positive, check_value};
 
 pub use gait::{GaitConfig, Pattern, PatternConfig, STAND_LIMITS};
+pub use physics::{EngineKind, PhysicsConfig, TreePhysicsConfig};
 pub use sixbar::{SixBarConfig, SixBarGeometry};
 pub use task::{CommandRanges, TaskConfig};
 
@@ -135,6 +137,8 @@ pub struct RobotConfig {
     pub gait: GaitConfig,
     /// The trot task: control rate, commands, actions, termination and reward.
     pub task: TaskConfig,
+    /// The physics engine.
+    pub physics: PhysicsConfig,
 }
 
 /// Valid keys that the shipped config leaves unset (each has a meaning when absent; see its

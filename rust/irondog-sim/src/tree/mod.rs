@@ -22,6 +22,7 @@ pub mod rnea;
 pub mod servo_implicit;
 pub mod spatial;
 pub mod step;
+pub mod world;
 
 pub use armature::ArmatureTerms;
 pub use contact::{ContactParams, FootContacts, Plane};
@@ -30,3 +31,4 @@ pub use ltdl::Ltdl;
 pub use model::{NQ, NV, TreeModel, TreeParams};
 pub use servo_implicit::{PdIntegration, TreeServos};
 pub use step::TreeStepper;
+pub use world::TreeWorld;
