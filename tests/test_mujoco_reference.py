@@ -13,6 +13,7 @@ import pytest
 import irondog
 import irondog.gait
 import irondog.kinematics
+import irondog.sixbar
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "train"))
 import mujoco_reference as mjr
@@ -36,20 +37,95 @@ def test_model_compiles_with_actuators_and_free_joint(model: mujoco.MjModel) -> 
     assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
 
 
+def _dofs(model: mujoco.MjModel, names: list[str]) -> list[int]:
+    return [int(model.jnt_dofadr[model.joint(n).id]) for n in names]
+
+
 def test_actuator_gains_limits_and_armature(model: mujoco.MjModel) -> None:
-    knee = mjr._urdf_efforts(mujoco.MjSpec.from_string(irondog.urdf()))["FR_tibia"]
-    assert 1.0 < knee < STALL
     for i, name in enumerate(irondog.JOINT_NAMES):
-        limit = knee if name.endswith("_tibia") else STALL
-        np.testing.assert_allclose(model.actuator_forcerange[i], [-limit, limit])
+        np.testing.assert_allclose(model.actuator_forcerange[i], [-STALL, STALL])
         assert model.actuator_forcelimited[i]
         np.testing.assert_allclose(model.actuator_gainprm[i, 0], mjr.SERVO_KP)
         np.testing.assert_allclose(
             model.actuator_biasprm[i, :3], [0.0, -mjr.SERVO_KP, -mjr.SERVO_KD]
         )
-        dof = model.jnt_dofadr[model.joint(name).id]
-        assert model.dof_armature[dof] == pytest.approx(2.0e-3)
+        # The servo limits are the actuators': no joint-level clamp of their sum.
+        assert not model.jnt_actfrclimited[model.joint(name).id]
+        (dof,) = _dofs(model, [name])
+        assert model.dof_armature[dof] == pytest.approx(0.0 if "tibia" in name else 2.0e-3)
         assert model.dof_damping[dof] == 0.0
+        trn = model.actuator_trntype[i]
+        if name.endswith("_tibia"):
+            assert trn == mujoco.mjtTrn.mjTRN_TENDON
+            tendon = model.actuator_trnid[i, 0]
+            assert model.tendon(tendon).name == name.replace("_tibia", "_tibia_servo")
+            assert model.tendon_armature[tendon] == pytest.approx(2.0e-3)
+        else:
+            assert trn == mujoco.mjtTrn.mjTRN_JOINT
+    assert model.ntendon == 4
+
+
+def test_standing_ratio_and_tendon_coefficients() -> None:
+    q = mjr.standing_pose()
+    for i, leg in enumerate(irondog.LEG_NAMES):
+        side = 1.0 if leg in ("FL", "BL") else -1.0
+        femur = side * q[3 * i + 1]
+        servo = irondog.sixbar.servo_from_knee(femur, q[3 * i + 2])
+        r0 = float(irondog.sixbar.transmission_ratio(femur, servo))
+        assert mjr.standing_ratio(leg) == r0
+        assert 1.0 < abs(r0) < 1.5
+        assert mjr.tendon_coefficients(leg) == (-side, 1.0 / r0)
+        # The linear map is the six-bar's tangent: a small move of the knee and the femur moves
+        # the servo by a·δq to second order.
+        d = np.array([2e-4, -3e-4])
+        s1 = irondog.sixbar.servo_from_knee(side * (q[3 * i + 1] + d[0]), q[3 * i + 2] + d[1])
+        a = np.array(mjr.tendon_coefficients(leg))
+        assert float(s1 - servo) == pytest.approx(float(a @ d), abs=1e-6)
+
+
+def test_tendon_stiffness_damping_and_armature_block(model: mujoco.MjModel) -> None:
+    """The tibia servo in joint space: stiffness kp·a·aᵀ on (femur, knee), so kp/r₀² on the knee,
+    the same damping with kd, and the rotor block J·a·aᵀ in the mass matrix."""
+    data = mujoco.MjData(model)
+    mjr.initial_state(model, data)
+    kp, kd, arm = mjr.SERVO_KP, mjr.SERVO_KD, mjr.SERVO_ARMATURE
+    bare_model = mjr.build_model(0.002, armature=0.0)
+    bare = mujoco.MjData(bare_model)
+    mjr.initial_state(bare_model, bare)
+    full = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, full)
+    full0 = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(bare_model, bare, full0)
+    expect_arm = np.zeros((model.nv, model.nv))
+    for leg in irondog.LEG_NAMES:
+        coxa, femur, knee = _dofs(model, [f"{leg}_coxa", f"{leg}_femur", f"{leg}_tibia"])
+        expect_arm[coxa, coxa] += arm
+        expect_arm[femur, femur] += arm
+        a = np.array(mjr.tendon_coefficients(leg))
+        expect_arm[np.ix_([femur, knee], [femur, knee])] += arm * np.outer(a, a)
+        r0 = mjr.standing_ratio(leg)
+
+        # Stiffness and damping: the joint force of a small pose and speed change.
+        base = data.qfrc_actuator.copy()
+        for j, dof in enumerate((femur, knee)):
+            adr = model.jnt_qposadr[model.dof_jntid[dof]]
+            for kind in ("pos", "vel"):
+                probe = mujoco.MjData(model)
+                mjr.initial_state(model, probe)
+                if kind == "pos":
+                    probe.qpos[adr] += 1e-5
+                else:
+                    probe.qvel[dof] += 1e-3
+                mujoco.mj_forward(model, probe)
+                col = (probe.qfrc_actuator - base)[[femur, knee]] / (
+                    1e-5 if kind == "pos" else 1e-3
+                )
+                gain = kp if kind == "pos" else kd
+                # The tibia servo's kp·a·aᵀ, plus the femur servo's own kp on the femur.
+                expect = -gain * (a * a[j] + np.array([1.0, 0.0]) * (j == 0))
+                np.testing.assert_allclose(col, expect, rtol=1e-6, atol=1e-9)
+        assert kp * a[1] ** 2 == pytest.approx(kp / r0**2)
+    np.testing.assert_allclose(full - full0, expect_arm, atol=1e-12)
 
 
 def test_total_mass(model: mujoco.MjModel) -> None:
@@ -82,14 +158,112 @@ def test_initial_state_matches_kinematics(model: mujoco.MjModel) -> None:
     np.testing.assert_allclose(rel, irondog.kinematics.standing_feet(), atol=1e-9)
     # Just touching: the lowest sphere points at z = 0.
     np.testing.assert_allclose(data.xpos[feet, 2] - mjr.FOOT_RADIUS, 0.0, atol=1e-12)
-    np.testing.assert_allclose(data.ctrl, mjr.standing_pose())
+    np.testing.assert_allclose(data.ctrl, mjr.servo_ctrl(mjr.standing_pose()))
+    # ctrl is the actuators' length at their targets: at rest in the pose, no servo error.
+    np.testing.assert_allclose(data.actuator_length, data.ctrl, atol=1e-12)
+
+
+def test_servo_ctrl_maps_the_tibia_through_the_tendon() -> None:
+    q = mjr.trot_targets(0.2)
+    c = mjr.servo_ctrl(q)
+    assert c.shape == q.shape
+    for i, leg in enumerate(irondog.LEG_NAMES):
+        af, ak = mjr.tendon_coefficients(leg)
+        np.testing.assert_array_equal(c[:, 3 * i : 3 * i + 2], q[:, 3 * i : 3 * i + 2])
+        np.testing.assert_allclose(c[:, 3 * i + 2], af * q[:, 3 * i + 1] + ak * q[:, 3 * i + 2])
+    with pytest.raises(ValueError, match=r"^q: expected shape"):
+        mjr.servo_ctrl(np.zeros(11))
+
+
+def test_delayed_shifts_by_the_latency() -> None:
+    t = np.arange(12.0).reshape(4, 3)
+    init = np.array([-1.0, -2.0, -3.0])
+    np.testing.assert_array_equal(mjr.delayed(t, 0, init), t)
+    np.testing.assert_array_equal(mjr.delayed(t, 1, init), np.vstack([init, t[:3]]))
+    np.testing.assert_array_equal(mjr.delayed(t, 6, init), np.tile(init, (4, 1)))
+    with pytest.raises(ValueError, match=r"^latency: expected"):
+        mjr.delayed(t, -1, init)
+    assert mjr.SERVO_LATENCY == 1
+
+
+def test_replay_applies_the_latency() -> None:
+    """The trot replay with latency L is the replay of the targets shifted by L control steps,
+    the standing pose first: the same simulation, to the bit."""
+    dt, seconds = 0.004, 0.2
+    model = mjr.build_model(dt)
+    data = mujoco.MjData(model)
+    mjr.initial_state(model, data)
+    x0 = float(data.qpos[0])
+    targets = mjr.trot_targets(seconds)
+    shifted = np.vstack([mjr.standing_pose(), mjr.standing_pose(), targets[:-2]])
+    for row in shifted:
+        data.ctrl[:] = mjr.servo_ctrl(row)
+        mujoco.mj_step(model, data, nstep=5)
+    r2 = mjr.trot_replay_test(dt, seconds=seconds, latency=2)
+    r0 = mjr.trot_replay_test(dt, seconds=seconds, latency=0)
+    assert r2["trot_distance_m"] == float(data.qpos[0]) - x0
+    assert r0["trot_distance_m"] != r2["trot_distance_m"]
+    with pytest.raises(ValueError, match=r"^latency: expected"):
+        mjr.trot_replay_test(dt, seconds=seconds, latency=-1)
+
+
+def test_exact_sixbar_servo_law() -> None:
+    """``sixbar="exact"``: at any pose the tibia servo force is kp·(s* − s(q)) with the exact
+    six-bar angles, on the moment arms (−side, 1/r(q)); at the standing pose it is the
+    linearised model."""
+    model = mjr.build_model(0.002)
+    data = mujoco.MjData(model)
+    mjr.initial_state(model, data)
+    lin = mjr.Servos(model, data, "standing")
+    exact = mjr.Servos(model, data, "exact")
+    pose = mjr.standing_pose()
+    lin.update(pose)
+    mujoco.mj_forward(model, data)
+    force_lin = data.actuator_force.copy()
+    exact.update(pose)
+    mujoco.mj_forward(model, data)
+    np.testing.assert_allclose(data.actuator_force, force_lin, atol=1e-9)
+
+    adr = mjr._joint_qpos_adr(model)
+    q = pose.copy()
+    q[2::3] += 0.2  # every knee 11° off the standing pose
+    data.qpos[adr] = q
+    target = q.copy()
+    target[1::3] += 0.01
+    target[2::3] -= 0.01
+    exact.update(target)
+    mujoco.mj_forward(model, data)
+    for i, leg in enumerate(irondog.LEG_NAMES):
+        side = 1.0 if leg in ("FL", "BL") else -1.0
+        s = irondog.sixbar.servo_from_knee(side * q[3 * i + 1], q[3 * i + 2])
+        s_star = irondog.sixbar.servo_from_knee(side * target[3 * i + 1], target[3 * i + 2])
+        r = irondog.sixbar.transmission_ratio(side * q[3 * i + 1], s)
+        act = model.actuator(f"{leg}_tibia").id
+        assert data.actuator_force[act] == pytest.approx(mjr.SERVO_KP * float(s_star - s))
+        femur, knee = _dofs(model, [f"{leg}_femur", f"{leg}_tibia"])
+        row = slice(data.moment_rowadr[act], data.moment_rowadr[act] + data.moment_rownnz[act])
+        cols, arms = data.moment_colind[row].tolist(), data.actuator_moment[row].tolist()
+        moment = dict(zip(cols, arms, strict=True))
+        assert set(moment) == {femur, knee}
+        assert moment[femur] == -side
+        assert moment[knee] == pytest.approx(1.0 / float(r), rel=1e-12)
+    with pytest.raises(ValueError, match=r"^sixbar: expected one of"):
+        mjr.Servos(model, data, "linear")
 
 
 def test_standing_holds_height() -> None:
     r = mjr.stand_test(0.002, seconds=0.5)
-    # It does settle onto its (compliant) legs, but by less than 5 mm.
-    assert 1e-4 < r["stand_height_change_m"] < 5e-3
-    assert r["stand_max_foot_slip_m"] < 5e-3
+    # From the spawn it settles onto its compliant legs (the knee's kp/r₀² ≈ 71 N·m/rad), by
+    # about 6 mm; after a landing it holds (test_benchmark's settle test).
+    assert 1e-3 < r["stand_height_change_m"] < 1e-2
+    assert r["stand_max_foot_slip_m"] < 1e-2
+    assert 0.20 < r["stand_height_m"] < 0.22
+    settled = mjr.stand_test(0.002, seconds=0.5, settle=0.5)
+    assert settled["stand_height_change_m"] < 1e-3 and settled["stand_max_foot_slip_m"] < 2e-3
+    assert settled["stand_ok"]
+    assert settled["stand_height_m"] == pytest.approx(r["stand_height_m"], abs=1e-4)
+    with pytest.raises(ValueError, match=r"^settle: expected"):
+        mjr.stand_test(0.002, seconds=0.1, settle=-1.0)
 
 
 def test_trot_targets_match_gait_and_ik() -> None:
@@ -118,15 +292,20 @@ def test_actuator_law_and_force_limit() -> None:
     dof = [model.jnt_dofadr[model.joint(n).id] for n in irondog.JOINT_NAMES]
     peak = np.zeros(model.nu)
     for row in mjr.trot_targets(1.0):
-        data.ctrl[:] = row
+        data.ctrl[:] = mjr.servo_ctrl(row)
         for _ in range(10):
             mujoco.mj_step(model, data)
             peak = np.maximum(peak, np.abs(data.actuator_force))
     assert np.all(peak <= limit * (1 + 1e-12))
     assert np.any(peak >= 0.99 * limit)  # the limit is reached, so it is the clamp that holds
-    # The servo law: τ = clamp(kp·e − kd·ω, ±τmax).
+    # The servo law on the servo shaft: τ = clamp(kp·e − kd·ṡ, ±τs), s the actuator length
+    # (servo_ctrl of the pose), ṡ its speed (servo_ctrl is linear, so of the joint speeds too).
     mujoco.mj_forward(model, data)
-    tau = mjr.SERVO_KP * (data.ctrl - data.qpos[adr]) - mjr.SERVO_KD * data.qvel[dof]
+    s = mjr.servo_ctrl(data.qpos[adr])
+    np.testing.assert_allclose(data.actuator_length, s, atol=1e-12)
+    ds = mjr.servo_ctrl(data.qvel[dof])
+    np.testing.assert_allclose(data.actuator_velocity, ds, atol=1e-12)
+    tau = mjr.SERVO_KP * (data.ctrl - s) - mjr.SERVO_KD * ds
     np.testing.assert_allclose(data.actuator_force, np.clip(tau, -limit, limit), atol=1e-9)
 
 
@@ -150,6 +329,9 @@ def test_main_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
         "stand_ok",
         "trot_fell",
         "trot_distance_m",
+        "stand_height_m",
+        "trot_roll_range_rad",
+        "trot_pitch_range_rad",
         "ok",
         "us_per_step",
         "sim_s_per_wall_s",
@@ -158,6 +340,21 @@ def test_main_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert r["dt"] == 0.004 and r["us_per_step"] > 0.0
     assert data["largest_validated_dt"] in (None, 0.004)
     assert data["largest_validated_dt"] == (0.004 if r["ok"] else None)
+    assert data["latency_steps"] == 1 and data["sixbar"] == "standing"
+    assert "roll (°)" in printed and "latency 1 control steps" in printed
+
+
+def test_main_exact_sixbar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "mj.json"
+    argv = ["--quick", "--ladder", "0.005", "--sixbar", "exact", "--settle-s", "0.5"]
+    assert mjr.main([*argv, "--json", str(out)]) == 0
+    assert "six-bar exact" in capsys.readouterr().out
+    data = json.loads(out.read_text())
+    assert data["sixbar"] == "exact" and data["settle_s"] == 0.5
+    (r,) = data["results"]
+    assert r["stand_ok"] and not r["trot_fell"] and r["ok"]
+    with pytest.raises(SystemExit):
+        mjr.main(["--latency", "-1"])
 
 
 def test_help() -> None:

@@ -1,19 +1,40 @@
 """The MuJoCo side of the benchmark comparison: MuJoCo stepping irondog's exported robot.
 
 The model is ``irondog.urdf()`` imported with :class:`mujoco.MjSpec`, plus a free joint on the
-trunk, a ground plane and one position actuator per joint (``irondog.JOINT_NAMES``). It is the
+trunk, a ground plane and one position actuator per servo (``irondog.JOINT_NAMES``; the tibia
+servos on six-bar tendons), with irondog's servo latency on their commands. It is the
 "floor contact only, position actuators with the same gains and torque limit" reference of
 docs/architecture.md ("Performance targets"):
 
 * **Actuators.** A MuJoCo position actuator with ``kp`` and ``kv = kd`` gives
-  ``τ = clamp(kp·(q* − q) − kd·q̇, ±τmax)``: the servo PD with its damping *inside* the torque
-  limit, exactly irondog's servo law (``rust/irondog-sim/src/servo.rs``) minus its speed derating,
-  latency and six-bar transmission. Joint ``damping`` would instead act outside the clamp (an
-  unlimited extra torque), so it is not used. ``τmax`` is the stall torque (3.4323 N·m) for the
-  coxa and femur and the tibia joint's URDF ``<limit effort>`` (the knee torque limit through the
-  six-bar, 2.307 N·m) for the knee. The URDF importer also puts the same limits on the joints'
-  ``actuatorfrcrange``; they agree.
-* **Armature** ``armature`` (kg·m², the reflected rotor inertia) on every joint.
+  ``τ = clamp(kp·(x* − x) − kd·ẋ, ±τs)`` on its transmission's length x: the servo PD with its
+  damping *inside* the torque limit, irondog's servo law (``rust/irondog-sim/src/servo.rs``)
+  minus its speed derating. The coxa and femur actuators act on their joints (x = q). Joint
+  ``damping`` would act outside the clamp (an unlimited extra torque), so it is not used. ``τs``
+  is the stall torque (3.4323 N·m) of every servo; the joints' own ``actuatorfrcrange`` (the
+  URDF importer sets it from ``<limit effort>``) is switched off, since it would clamp the *sum*
+  of the forces on a joint: the femur carries its own servo's torque plus the tibia servo's
+  reaction, each limited separately in irondog.
+* **The six-bar.** The tibia servo turns the knee through the Watt six-bar
+  (``rust/irondog-sim/src/world.rs``, "Actuation"): its shaft angle is s = g⁻¹(k) − side·q_femur
+  (k the knee, g the linkage), so ∂s/∂k = 1/r with r = ∂knee/∂servo
+  (``irondog.sixbar.transmission_ratio``) and ∂s/∂q_femur = −side. MuJoCo cannot express g, so
+  the tibia actuator drives a fixed tendon ``<leg>_tibia_servo``, length
+  x = −side·q_femur + q_knee/r₀ (:func:`tendon_coefficients`), linearised at the standing ratio
+  r₀ (Table 5 pose, −1.185 for every leg). Its moment arms a = (−side, 1/r₀) are virtual work:
+  knee torque τs/r₀ (stiffness kp/r₀², limit τs/|r₀| = 2.90 N·m), femur reaction −side·τs,
+  joint stiffness kp·a·aᵀ, damping kd·a·aᵀ, the servo's stall torque on the servo, and x
+  moves at the servo's speed ṡ = a·q̇. The control of that actuator is the tendon length of
+  the joint targets (:func:`servo_ctrl`), so its unloaded equilibrium is the commanded joint
+  pose exactly (the exact six-bar inverse s* of the target, shifted by s₀ − x₀, would put it up
+  to 0.97° of servo angle off over the trot, the linearisation remainder).
+* **Armature** ``armature`` (kg·m², the reflected rotor inertia J): on the coxa and femur joints,
+  and as the tendon's ``armature`` on the tibia servo, which adds J·a·aᵀ to the (femur, knee)
+  block of the mass matrix: the rotor's kinetic energy ½·J·ṡ², irondog's tree-engine block
+  (the rapier engine uses a dominating diagonal, 1.707·diag(J, J/r²), instead).
+* **Latency.** irondog's servos act on a target ``servo.latency`` control steps (1) after it is
+  commanded; the replays here shift their targets by the same count (:func:`delayed`), holding
+  the standing pose before the first one arrives.
 * **Integrator** ``implicitfast``: the actuator damping ``kd`` is integrated implicitly. With the
   armature, ``kd/J`` = 250 s⁻¹, so explicit (semi-implicit Euler) damping would only be stable up
   to dt ≈ 2·J/kd ≈ 8 ms; implicitfast removes that limit at no cost (no RNE derivatives).
@@ -27,24 +48,36 @@ docs/architecture.md ("Performance targets"):
   gravity −9.81) is MuJoCo's default.
 
 The validation test (the same as irondog's): stand 2 s holding the Table 5 pose (trunk height
-within 5 mm of its start and every foot slipping less than 2 mm horizontally), then an open-loop
-replay of 5 s of the baseline trot's joint targets without a fall (trunk height < 0.10 m or
-|roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz control rate, physics at dt.
+within 5 mm of its start and every foot slipping less than 2 mm horizontally), after a landing
+(``--settle-s``, 0.5 s as irondog's standing test; 0 measures from the spawn), then an open-loop
+replay of 5 s of the baseline trot's joint targets from the spawn without a fall (trunk height
+< 0.10 m or |roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz control rate,
+physics at dt. :func:`validate_control_rate` is the variant that ``train/benchmark.py`` runs in
+both engines: checks after every control step (what irondog's batch can observe). Measured
+figures, before and after the six-bar tendon and the latency: docs/performance.md ("Against
+MuJoCo"). Run ``python train/mujoco_reference.py --help``.
 
-Measured (MuJoCo 4.0.1): at kp = 40 the stand slip is 2.5–3.5 mm for dt ≤ 5 ms (a transient
-while the compliant legs settle: the robot rocks back, the lightly loaded front feet slide; it
-converges to ≈ 2.5 mm as dt → 0, so it is physics, not integration error), so no dt passes the
-2 mm criterion; at kp = 100 (irondog's servo gain, the default here) dt = 2 and 4 ms pass. The
-stand is measured from the spawn; irondog's own standing test starts after a 0.5 s landing, so
-the two are not yet the same test. :func:`validate_control_rate` is the variant that
-``train/benchmark.py`` runs in both engines: checks after every control step (what irondog's
-batch can observe) and an optional landing before the stand. Run
-``python train/mujoco_reference.py --help``.
+What still differs from irondog's servos, as far as MuJoCo goes:
+
+* **Torque–speed derating.** irondog's bounds fall linearly to zero drive torque at the no-load
+  speed (8.06 rad/s); MuJoCo's ``forcerange`` is the constant ±τs.
+* **The six-bar's nonlinearity.** The default tendon is the linearisation at r₀: over the trot
+  r runs from −1.185 to −1.057, so away from the standing pose the knee stiffness kp/r₀² is up
+  to 20% below the exact kp/r² and the knee torque limit τs/|r₀| up to 11% below τs/|r|, and
+  the moment arms are those of the standing pose. ``sixbar="exact"`` (:class:`Servos`) removes
+  that at the cost of a Python step per physics step (not what :func:`step_timing` times), but
+  for the rotor's velocity-product force.
+* **Contacts.** MuJoCo's soft contacts (solref/solimp, pyramidal cone, Newton) against rapier's
+  (PGS, its softness, the anchored foot friction of ``world.rs``) or the tree engine's solve.
+* **Rest.** No deadband in either (``servo.deadband`` = 0), no encoder or IMU noise here; MuJoCo
+  integrates the servo damping implicitly (implicitfast), irondog's default law is explicit.
 """
 
 from __future__ import annotations
 
 import argparse
+import collections
+import functools
 import json
 import math
 import time
@@ -62,6 +95,7 @@ with extra_hint("bench", "train/mujoco_reference.py"):
     import mujoco
 import irondog.gait
 import irondog.kinematics
+import irondog.sixbar
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -88,16 +122,58 @@ def servo_table() -> dict[str, Any]:
     return table
 
 
-def _urdf_efforts(spec: mujoco.MjSpec) -> dict[str, float]:
-    """Each joint's URDF ``<limit effort>`` as imported (MuJoCo's joint ``actfrcrange``)."""
-    return {j.name: float(j.actfrcrange[1]) for j in spec.joints if j.actfrclimited}
-
-
-# irondog's servo gains and rotor armature: the robot config's `[servo]` kp (N·m/rad), kd
-# (N·m·s/rad) and armature (kg·m²), as `ServoParams::from_config` reads them.
+# irondog's servo gains, rotor armature, stall torque and latency: the robot config's `[servo]`
+# kp (N·m/rad), kd (N·m·s/rad), armature (kg·m²), stall_torque (N·m) and latency (control
+# steps), as `ServoParams::from_config` reads them.
 SERVO_KP = float(servo_table()["kp"])
 SERVO_KD = float(servo_table()["kd"])
 SERVO_ARMATURE = float(servo_table()["armature"])
+SERVO_STALL = float(servo_table()["stall_torque"])
+SERVO_LATENCY = int(servo_table()["latency"])
+
+
+def leg_side(leg: str) -> float:
+    """+1 for a left leg (``FL``, ``BL``), −1 for a right one."""
+    return 1.0 if leg.endswith("L") else -1.0
+
+
+@functools.cache
+def standing_ratio(leg: str) -> float:
+    """The six-bar's r₀ = ∂knee/∂servo at the Table 5 standing pose of ``leg``."""
+    i = irondog.LEG_NAMES.index(leg)
+    q = standing_pose()[3 * i : 3 * i + 3]
+    femur = leg_side(leg) * q[1]  # the six-bar's left-leg convention
+    servo = irondog.sixbar.servo_from_knee(femur, q[2])
+    return float(irondog.sixbar.transmission_ratio(femur, servo))
+
+
+def tendon_coefficients(leg: str) -> tuple[float, float]:
+    """The tibia servo tendon's coefficients on (femur, knee): a = (−side, 1/r₀), the servo
+    shaft angle's gradient at the standing pose (module doc)."""
+    return -leg_side(leg), 1.0 / standing_ratio(leg)
+
+
+def servo_ctrl(q: npt.ArrayLike) -> FloatArray:
+    """Joint angles (rad, shape (..., 12), ``JOINT_NAMES`` order) → the actuators' lengths, in
+    the same order: the coxa and femur angles as they are, and for each tibia the servo tendon's
+    length −side·q_femur + q_knee/r₀. Of joint targets, it is the actuators' ``ctrl``."""
+    out = np.array(q, dtype=np.float64)
+    if out.shape[-1:] != (12,):
+        raise ValueError(f"q: expected shape (..., 12), got {out.shape}")
+    for i, leg in enumerate(irondog.LEG_NAMES):
+        a_femur, a_knee = tendon_coefficients(leg)
+        out[..., 3 * i + 2] = a_femur * out[..., 3 * i + 1] + a_knee * out[..., 3 * i + 2]
+    return out
+
+
+def delayed(targets: FloatArray, latency: int, initial: FloatArray) -> FloatArray:
+    """The targets in effect at each control step with a command latency of ``latency`` control
+    steps: row k is ``targets[k − latency]``, or ``initial`` for k < latency (irondog's servo
+    latency line starts filled with the reset targets)."""
+    if not (isinstance(latency, int) and 0 <= latency):
+        raise ValueError(f"latency: expected an int >= 0 (control steps), got {latency!r}")
+    head = np.broadcast_to(initial, (min(latency, len(targets)), targets.shape[1]))
+    return np.concatenate([head, targets[: len(targets) - len(head)]], axis=0)
 
 
 def build_model(
@@ -111,8 +187,10 @@ def build_model(
     """The MuJoCo model of irondog's exported robot at physics step ``dt``.
 
     ``kp`` (N·m/rad) and ``kd`` (N·m·s/rad) are the servo PD gains (MuJoCo position actuators
-    with ``kv = kd``), ``armature`` (kg·m²) the reflected rotor inertia on every joint and
-    ``friction`` the foot/leg–floor friction coefficient. See the module doc for the choices.
+    with ``kv = kd``), ``armature`` (kg·m²) the reflected rotor inertia of every servo and
+    ``friction`` the foot/leg–floor friction coefficient. Actuator i is servo i of
+    ``JOINT_NAMES`` (the tibia ones on their six-bar tendons; ``ctrl`` is :func:`servo_ctrl` of
+    the joint targets). See the module doc for the choices.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be a finite number > 0, got {dt}")
@@ -145,18 +223,27 @@ def build_model(
         geom.conaffinity = 0
         geom.friction = [friction, geom.friction[1], geom.friction[2]]
 
-    stall = float(servo_table()["stall_torque"])
-    efforts = _urdf_efforts(spec)
     for name in irondog.JOINT_NAMES:
         joint = spec.joint(name)
-        joint.armature = armature
-        limit = efforts[name] if name.endswith("_tibia") else stall
-        act = spec.add_actuator(name=name, target=name)
-        act.trntype = mujoco.mjtTrn.mjTRN_JOINT
+        # The servo torque limits are the actuators'; a joint limit would clamp their sum.
+        joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_FALSE
+        if name.endswith("_tibia"):
+            leg = name.removesuffix("_tibia")
+            a_femur, a_knee = tendon_coefficients(leg)
+            tendon = spec.add_tendon(name=f"{leg}_tibia_servo")
+            tendon.wrap_joint(f"{leg}_femur", a_femur)
+            tendon.wrap_joint(name, a_knee)
+            tendon.armature = armature  # J·a·aᵀ on (femur, knee)
+            act = spec.add_actuator(name=name, target=tendon.name)
+            act.trntype = mujoco.mjtTrn.mjTRN_TENDON
+        else:
+            joint.armature = armature
+            act = spec.add_actuator(name=name, target=name)
+            act.trntype = mujoco.mjtTrn.mjTRN_JOINT
         act.set_to_position(kp=kp, kv=kd)
         act.ctrllimited = mujoco.mjtLimited.mjLIMITED_FALSE
         act.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
-        act.forcerange = [-limit, limit]
+        act.forcerange = [-SERVO_STALL, SERVO_STALL]
     return spec.compile()
 
 
@@ -191,11 +278,83 @@ def initial_state(model: mujoco.MjModel, data: mujoco.MjData) -> None:
 
 
 def _ctrl_order(model: mujoco.MjModel, q: FloatArray) -> FloatArray:
-    """``q`` in JOINT_NAMES order → the actuator (ctrl) order (the same, but checked)."""
+    """Joint targets ``q`` in JOINT_NAMES order → ``ctrl``: :func:`servo_ctrl` in the actuator
+    order (the same, but checked)."""
     ids = [int(model.actuator(n).id) for n in irondog.JOINT_NAMES]
     out = np.empty(model.nu, dtype=np.float64)
-    out[ids] = q
+    out[ids] = servo_ctrl(q)
     return out
+
+
+def replay_ctrl(model: mujoco.MjModel, targets: FloatArray, latency: int) -> FloatArray:
+    """The ``ctrl`` rows (T, nu) of a replay of joint targets (T, 12): delayed by ``latency``
+    control steps (from the standing pose, :func:`delayed`), mapped by :func:`_ctrl_order`."""
+    rows = delayed(targets, latency, standing_pose())
+    return np.stack([_ctrl_order(model, r) for r in rows]) if len(rows) else rows
+
+
+#: The tibia servo models :class:`Servos` offers (module doc, "The six-bar").
+SIXBAR_MODES = ("standing", "exact")
+
+
+class Servos:
+    """Drive a model's servos towards joint targets, with the six-bar ``sixbar``:
+
+    * ``"standing"``: the model as built, the tendon linearised at the standing ratio r₀
+      (``ctrl`` = :func:`_ctrl_order` of the targets; ``mj_step`` with ``nstep``).
+    * ``"exact"``: before every physics step, each tibia tendon's knee coefficient becomes
+      1/r at the current knee and its ``ctrl`` x(q) + (s* − s(q)), with s* and s(q) the exact
+      six-bar servo angles of the target and of the pose: the force is kp·(s* − s) − kd·ṡ on
+      the exact moment arms, as in irondog. MuJoCo holds the coefficients constant within a
+      step, so the rotor's velocity-product force J·a·(1/r)'·k̇² is missing. It changes
+      ``model`` (``wrap_prm``); rebuild the model to go back.
+    """
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, sixbar: str) -> None:
+        if sixbar not in SIXBAR_MODES:
+            raise ValueError(f"sixbar: expected one of {SIXBAR_MODES}, got {sixbar!r}")
+        self.model, self.data, self.sixbar = model, data, sixbar
+        self.qpos_adr = _joint_qpos_adr(model)
+        self.side = np.array([leg_side(leg) for leg in irondog.LEG_NAMES])
+        self.femur = np.arange(4) * 3 + 1
+        self.knee = self.femur + 1
+        acts = [int(model.actuator(irondog.JOINT_NAMES[j]).id) for j in range(12)]
+        self.act = np.array(acts, dtype=np.intp)
+        # The knee coefficient's slot in wrap_prm: the tendon's wrap on the knee joint.
+        slots: list[int] = []
+        for j in self.knee:
+            ten = int(model.actuator_trnid[acts[j], 0])
+            wraps = range(model.tendon_adr[ten], model.tendon_adr[ten] + model.tendon_num[ten])
+            knee_id = model.joint(irondog.JOINT_NAMES[j]).id
+            slots.extend(int(w) for w in wraps if model.wrap_objid[w] == knee_id)
+        self.slot = np.array(slots, dtype=np.intp)
+        self.knee_range = irondog.sixbar.knee_range()
+
+    def update(self, q: FloatArray) -> None:
+        """Set ``ctrl`` for the joint targets ``q`` (rad, ``JOINT_NAMES``) at the current pose
+        (``"exact"``: the tibia tendons' knee coefficients too)."""
+        if self.sixbar == "standing":
+            self.data.ctrl[self.act] = servo_ctrl(q)
+            return
+        ctrl = np.array(q, dtype=np.float64)
+        target = irondog.sixbar.servo_from_knee(self.side * q[self.femur], q[self.knee])
+        pose = self.data.qpos[self.qpos_adr]
+        femur = self.side * pose[self.femur]
+        servo = irondog.sixbar.servo_from_knee(femur, np.clip(pose[self.knee], *self.knee_range))
+        inv_r = 1.0 / irondog.sixbar.transmission_ratio(femur, servo)
+        self.model.wrap_prm[self.slot] = inv_r
+        ctrl[self.knee] = -femur + inv_r * pose[self.knee] + (target - servo)
+        self.data.ctrl[self.act] = ctrl
+
+    def hold(self, q: FloatArray, nstep: int) -> None:
+        """``nstep`` physics steps towards the joint targets ``q`` (rad, ``JOINT_NAMES``)."""
+        if self.sixbar == "standing":
+            self.update(q)
+            mujoco.mj_step(self.model, self.data, nstep=nstep)
+            return
+        for _ in range(nstep):
+            self.update(q)
+            mujoco.mj_step(self.model, self.data)
 
 
 def trot_targets(
@@ -228,20 +387,33 @@ def _roll_pitch(quat: FloatArray) -> tuple[float, float]:
     return roll, pitch
 
 
-def stand_test(dt: float, seconds: float = STAND_SECONDS, **model_kw: float) -> dict[str, Any]:
-    """Stand ``seconds`` at physics step ``dt`` holding the standing pose. Returns the largest
-    |trunk z − start z| (m), the largest horizontal foot displacement (m) over the run (checked
-    every physics step) and ``stand_ok``."""
+def stand_test(
+    dt: float,
+    seconds: float = STAND_SECONDS,
+    sixbar: str = "standing",
+    settle: float = 0.0,
+    **model_kw: float,
+) -> dict[str, Any]:
+    """Stand ``seconds`` at physics step ``dt`` holding the standing pose (tibia servos as
+    :class:`Servos` ``sixbar``), after ``settle`` s of landing from the spawn (0: measured from
+    the spawn). Returns the largest |trunk z − start z| (m), the largest horizontal foot
+    displacement (m) over the run (checked every physics step), ``stand_height_m`` (the trunk
+    height at the end) and ``stand_ok``."""
+    if not (math.isfinite(settle) and settle >= 0.0):
+        raise ValueError(f"settle: expected a finite number >= 0 (s), got {settle}")
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
+    servos = Servos(model, data, sixbar)
     initial_state(model, data)
+    pose = standing_pose()
+    servos.hold(pose, round(settle / dt))
     feet = _foot_body_ids(model)
     z0 = float(data.qpos[2])
     f0 = data.xpos[feet, :2].copy()
     dz = slip = 0.0
     steps = round(seconds / dt)
     for _ in range(steps):
-        mujoco.mj_step(model, data)
+        servos.hold(pose, 1)
         dz = max(dz, abs(float(data.qpos[2]) - z0))
         slip = max(slip, float(np.max(np.hypot(*(data.xpos[feet, :2] - f0).T))))
     ok = bool(dz < STAND_HEIGHT_TOL and slip < STAND_SLIP_TOL and np.all(np.isfinite(data.qpos)))
@@ -249,34 +421,53 @@ def stand_test(dt: float, seconds: float = STAND_SECONDS, **model_kw: float) -> 
         "dt": dt,
         "stand_height_change_m": dz,
         "stand_max_foot_slip_m": slip,
+        "stand_height_m": float(data.qpos[2]),
         "stand_ok": ok,
     }
 
 
+def _tilt_ranges(tilts: list[tuple[float, float]]) -> dict[str, float]:
+    """The peak-to-peak roll and pitch (rad) of a replay's samples."""
+    roll, pitch = np.array(tilts, dtype=np.float64).reshape(-1, 2).T
+    return {
+        "trot_roll_range_rad": float(np.ptp(roll)) if roll.size else 0.0,
+        "trot_pitch_range_rad": float(np.ptp(pitch)) if pitch.size else 0.0,
+    }
+
+
 def trot_replay_test(
-    dt: float, seconds: float = TROT_SECONDS, vx: float = TROT_VX, **model_kw: float
+    dt: float,
+    seconds: float = TROT_SECONDS,
+    vx: float = TROT_VX,
+    latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
+    **model_kw: float,
 ) -> dict[str, Any]:
     """Replay ``seconds`` of the trot's joint targets open loop from the standing state at
-    physics step ``dt`` (sample-and-hold over each control step). A fall is a trunk height below
-    0.10 m or |roll| or |pitch| above 60° (checked every physics step). Returns ``trot_fell``,
-    ``trot_fall_time_s`` (None if it did not fall), ``trot_distance_m`` (trunk x travelled) and
+    physics step ``dt`` (sample-and-hold over each control step, each acting ``latency``
+    control steps after it is commanded; tibia servos as :class:`Servos` ``sixbar``). A fall
+    is a trunk height below 0.10 m or |roll| or |pitch| above 60° (checked every physics
+    step). Returns ``trot_fell``, ``trot_fall_time_s`` (None if it did not fall),
+    ``trot_distance_m`` (trunk x travelled), ``trot_roll_range_rad`` and
+    ``trot_pitch_range_rad`` (peak to peak, every physics step until a fall) and
     ``trot_max_actuator_force`` (the largest |actuator force| / its limit)."""
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
+    servos = Servos(model, data, sixbar)
     initial_state(model, data)
-    targets = trot_targets(seconds, CONTROL_DT, vx)
-    counts = _hold_counts(len(targets), dt, CONTROL_DT)
-    ids = [int(model.actuator(n).id) for n in irondog.JOINT_NAMES]
+    rows = delayed(trot_targets(seconds, CONTROL_DT, vx), latency, standing_pose())
+    counts = _hold_counts(len(rows), dt, CONTROL_DT)
     limit = model.actuator_forcerange[:, 1]
     x0 = float(data.qpos[0])
     fell_at: float | None = None
     force_ratio = 0.0
-    for row, n in zip(targets, counts, strict=True):
-        data.ctrl[ids] = row
+    tilts: list[tuple[float, float]] = []
+    for row, n in zip(rows, counts, strict=True):
         for _ in range(int(n)):
-            mujoco.mj_step(model, data)
+            servos.hold(row, 1)
             force_ratio = max(force_ratio, float(np.max(np.abs(data.actuator_force) / limit)))
             roll, pitch = _roll_pitch(data.qpos[3:7])
+            tilts.append((roll, pitch))
             z = float(data.qpos[2])
             if not (z >= FALL_HEIGHT and abs(roll) <= FALL_TILT and abs(pitch) <= FALL_TILT):
                 fell_at = float(data.time)
@@ -288,26 +479,38 @@ def trot_replay_test(
         "trot_fell": fell_at is not None,
         "trot_fall_time_s": fell_at,
         "trot_distance_m": float(data.qpos[0]) - x0,
+        **_tilt_ranges(tilts),
         "trot_max_actuator_force": force_ratio,
     }
 
 
-def validate(dt: float, **model_kw: float) -> dict[str, Any]:
-    """The validation test at physics step ``dt``: :func:`stand_test` and
-    :func:`trot_replay_test`; ``ok`` if the robot stands and the trot does not fall."""
-    stand = stand_test(dt, **model_kw)
-    trot = trot_replay_test(dt, **model_kw)
+def validate(
+    dt: float,
+    latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
+    settle: float = 0.0,
+    **model_kw: float,
+) -> dict[str, Any]:
+    """The validation test at physics step ``dt``: :func:`stand_test` (after ``settle``) and
+    :func:`trot_replay_test` (with ``latency`` and ``sixbar``); ``ok`` if the robot stands and
+    the trot does not fall."""
+    stand = stand_test(dt, sixbar=sixbar, settle=settle, **model_kw)
+    trot = trot_replay_test(dt, latency=latency, sixbar=sixbar, **model_kw)
     out = {**stand, **trot}
     out["ok"] = bool(stand["stand_ok"] and not trot["trot_fell"])
     return out
 
 
 def largest_validated_dt(
-    ladder: tuple[float, ...] = DEFAULT_LADDER, **model_kw: float
+    ladder: tuple[float, ...] = DEFAULT_LADDER,
+    latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
+    settle: float = 0.0,
+    **model_kw: float,
 ) -> tuple[float | None, list[dict[str, Any]]]:
     """Run :func:`validate` over the ``ladder`` of dt values. Returns the largest dt that passes
     (None if none does) and every result, in ladder order."""
-    results = [validate(dt, **model_kw) for dt in ladder]
+    results = [validate(dt, latency, sixbar, settle, **model_kw) for dt in ladder]
     passed = [r["dt"] for r in results if r["ok"]]
     return (max(passed) if passed else None), results
 
@@ -318,6 +521,8 @@ def validate_control_rate(
     stand_seconds: float = STAND_SECONDS,
     trot_seconds: float = TROT_SECONDS,
     vx: float = TROT_VX,
+    latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
     **model_kw: float,
 ) -> dict[str, Any]:
     """The validation test as irondog's batch can observe it: every check after each control
@@ -325,43 +530,47 @@ def validate_control_rate(
 
     Stand: from :func:`initial_state`, hold the standing pose for ``settle`` s (a landing; 0 is
     :func:`stand_test`'s start at the spawn), then for ``stand_seconds`` s; the height change and
-    the foot slip are measured from the end of the settle. Trot: from the spawn, replay
-    ``trot_seconds`` s of :func:`trot_targets` (sample-and-hold); a fall is checked after each
-    control step. Returns the keys of :func:`validate` plus ``settle_s``."""
+    the foot slip are measured from the end of the settle, ``stand_height_m`` is the trunk
+    height at the end. Trot: from the spawn, replay ``trot_seconds`` s of :func:`trot_targets`
+    (sample-and-hold, each acting ``latency`` control steps after it is commanded); a fall, the
+    roll and the pitch are checked after each control step. The tibia servos are
+    :class:`Servos` ``sixbar``. Returns the keys of :func:`validate` but
+    ``trot_max_actuator_force``, plus ``settle_s``."""
     if not (math.isfinite(settle) and settle >= 0.0):
         raise ValueError(f"settle: expected a finite number >= 0 (s), got {settle}")
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
+    servos = Servos(model, data, sixbar)
     feet = _foot_body_ids(model)
 
     initial_state(model, data)
+    pose = standing_pose()
     n_settle = round(settle / CONTROL_DT)
     n_stand = round(stand_seconds / CONTROL_DT)
     counts = _hold_counts(n_settle + n_stand, dt, CONTROL_DT)
     for n in counts[:n_settle]:
-        mujoco.mj_step(model, data, nstep=int(n))
+        servos.hold(pose, int(n))
     z0 = float(data.qpos[2])
     f0 = data.xpos[feet, :2].copy()
     dz = slip = 0.0
     for n in counts[n_settle:]:
-        mujoco.mj_step(model, data, nstep=int(n))
+        servos.hold(pose, int(n))
         dz = max(dz, abs(float(data.qpos[2]) - z0))
         slip = max(slip, float(np.max(np.hypot(*(data.xpos[feet, :2] - f0).T))))
     stand_ok = bool(
         dz < STAND_HEIGHT_TOL and slip < STAND_SLIP_TOL and np.all(np.isfinite(data.qpos))
     )
+    stand_height = float(data.qpos[2])
 
     initial_state(model, data)
-    targets = trot_targets(trot_seconds, CONTROL_DT, vx)
-    ids = [int(model.actuator(n).id) for n in irondog.JOINT_NAMES]
+    rows = delayed(trot_targets(trot_seconds, CONTROL_DT, vx), latency, standing_pose())
     x0 = float(data.qpos[0])
     fell_at: float | None = None
-    for k, (row, n) in enumerate(
-        zip(targets, _hold_counts(len(targets), dt, CONTROL_DT), strict=True)
-    ):
-        data.ctrl[ids] = row
-        mujoco.mj_step(model, data, nstep=int(n))
+    tilts: list[tuple[float, float]] = []
+    for k, (row, n) in enumerate(zip(rows, _hold_counts(len(rows), dt, CONTROL_DT), strict=True)):
+        servos.hold(row, int(n))
         roll, pitch = _roll_pitch(data.qpos[3:7])
+        tilts.append((roll, pitch))
         z = float(data.qpos[2])
         if not (z >= FALL_HEIGHT and abs(roll) <= FALL_TILT and abs(pitch) <= FALL_TILT):
             fell_at = (k + 1) * CONTROL_DT
@@ -371,10 +580,12 @@ def validate_control_rate(
         "settle_s": settle,
         "stand_height_change_m": dz,
         "stand_max_foot_slip_m": slip,
+        "stand_height_m": stand_height,
         "stand_ok": stand_ok,
         "trot_fell": fell_at is not None,
         "trot_fall_time_s": fell_at,
         "trot_distance_m": float(data.qpos[0]) - x0,
+        **_tilt_ranges(tilts),
         "ok": bool(stand_ok and fell_at is None),
     }
 
@@ -391,10 +602,9 @@ def step_timing(
     plus ``us_per_step_median`` over the repeats and ``timing_repeats``."""
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
-    targets = trot_targets(seconds, CONTROL_DT)
-    counts = [int(n) for n in _hold_counts(len(targets), dt, CONTROL_DT)]
+    rows = list(replay_ctrl(model, trot_targets(seconds, CONTROL_DT), SERVO_LATENCY))
+    counts = [int(n) for n in _hold_counts(len(rows), dt, CONTROL_DT)]
     ids = [int(model.actuator(n).id) for n in irondog.JOINT_NAMES]
-    rows = [_ctrl_order(model, r) for r in targets]
     if ids != list(range(model.nu)):
         raise AssertionError("actuators are not in JOINT_NAMES order")
     steps = sum(counts)
@@ -433,7 +643,7 @@ def body_pose_slip(dt: float, friction: float = 1.0) -> dict[str, float]:
     ramps and holds, body IK on the stand pattern's feet) replayed in MuJoCo at physics step
     ``dt``: after a 0.5 s landing in the Table 5 pose and the scenario's settle, each case's
     largest horizontal foot-centre travel (m) from its start, by case label. A cross-check of
-    irondog's contact model: the same robot, gains and commands in another engine."""
+    irondog's contact model: the same robot, gains, latency and commands in another engine."""
     from irondog.scenarios import body_pose, smoothstep
 
     robot = irondog.make_robot()
@@ -444,10 +654,13 @@ def body_pose_slip(dt: float, friction: float = 1.0) -> dict[str, float]:
     table5 = irondog.kinematics.standing_feet(robot)
     stance = irondog.gait.foot_targets(0.0, "stand", robot=robot)
     substeps = round(CONTROL_DT / dt)
+    # The latency line (module doc), filled with the standing pose's ctrl.
+    line = collections.deque([data.ctrl.copy() for _ in range(SERVO_LATENCY)])
 
     def step(pose: FloatArray, feet: FloatArray) -> None:
         q = irondog.kinematics.body_ik(pose, feet, robot=robot)
-        data.ctrl[:] = _ctrl_order(model, np.asarray(q, dtype=np.float64))
+        line.append(_ctrl_order(model, np.asarray(q, dtype=np.float64)))
+        data.ctrl[:] = line.popleft()
         for _ in range(substeps):
             mujoco.mj_step(model, data)
 
@@ -483,8 +696,11 @@ def _fmt_row(r: dict[str, Any]) -> str:
     trot = f"fell at {r['trot_fall_time_s']:.2f} s" if r["trot_fell"] else "ok"
     return (
         f"| {r['dt'] * 1e3:6.1f} | {r['stand_height_change_m'] * 1e3:8.3f} "
-        f"| {r['stand_max_foot_slip_m'] * 1e3:8.3f} | {'yes' if r['stand_ok'] else 'no':>5} "
-        f"| {trot:>14} | {r['trot_distance_m']:8.3f} | {r['us_per_step']:8.2f} "
+        f"| {r['stand_max_foot_slip_m'] * 1e3:8.3f} | {r['stand_height_m'] * 1e3:7.2f} "
+        f"| {'yes' if r['stand_ok'] else 'no':>5} "
+        f"| {trot:>14} | {r['trot_distance_m']:8.3f} "
+        f"| {math.degrees(r['trot_roll_range_rad']):6.2f} "
+        f"| {math.degrees(r['trot_pitch_range_rad']):6.2f} | {r['us_per_step']:8.2f} "
         f"| {r['sim_s_per_wall_s']:9.1f} | {'yes' if r['ok'] else 'no':>4} |"
     )
 
@@ -512,6 +728,26 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--kd", type=float, default=SERVO_KD, help="servo kd (N·m·s/rad)")
     parser.add_argument(
+        "--latency",
+        type=int,
+        default=SERVO_LATENCY,
+        help=f"servo command latency (control steps; default irondog's, {SERVO_LATENCY})",
+    )
+    parser.add_argument(
+        "--settle-s",
+        type=float,
+        default=0.5,
+        help="landing (s) before the stand is measured; default 0.5, as irondog's standing test "
+        "(0: from the spawn)",
+    )
+    parser.add_argument(
+        "--sixbar",
+        choices=SIXBAR_MODES,
+        default="standing",
+        help="the tibia servos' six-bar in the validation: linearised at the standing ratio "
+        "(the model as built, what the timing runs) or exact, updated every physics step",
+    )
+    parser.add_argument(
         "--body-pose",
         action="store_true",
         help="instead: replay the body-pose scenario's targets at dt = 1, 2 and 5 ms and print "
@@ -527,17 +763,25 @@ def main(argv: list[str] | None = None) -> int:
 
     ladder: tuple[float, ...] = args.ladder or ((0.002, 0.005) if args.quick else DEFAULT_LADDER)
     min_wall = 0.2 if args.quick else 2.0
+    if args.latency < 0:
+        parser.error(f"--latency: expected an int >= 0 (control steps), got {args.latency}")
     kw = {"kp": args.kp, "kd": args.kd}
-    best, results = largest_validated_dt(ladder, **kw)
+    if not (math.isfinite(args.settle_s) and args.settle_s >= 0.0):
+        parser.error(f"--settle-s: expected a finite number >= 0 (s), got {args.settle_s}")
+    best, results = largest_validated_dt(ladder, args.latency, args.sixbar, args.settle_s, **kw)
     for r in results:
         r.update(step_timing(r["dt"], 2.0, min_wall, **kw))
 
-    print(f"MuJoCo {mujoco.__version__}, kp = {args.kp}, kd = {args.kd}, implicitfast")
     print(
-        "| dt (ms) | dz (mm) | slip (mm) | stand | trot (5 s) | dist (m) | µs/step "
-        "| sim s/wall s | ok |"
+        f"MuJoCo {mujoco.__version__}, kp = {args.kp}, kd = {args.kd}, "
+        f"latency {args.latency} control steps, six-bar {args.sixbar}, "
+        f"stand after a {args.settle_s:g} s landing, implicitfast"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(
+        "| dt (ms) | dz (mm) | slip (mm) | height (mm) | stand | trot (5 s) | dist (m) "
+        "| roll (°) | pitch (°) | µs/step | sim s/wall s | ok |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         print(_fmt_row(r))
     print(f"largest validated dt: {best if best is None else f'{best * 1e3:g} ms'}")
@@ -548,6 +792,9 @@ def main(argv: list[str] | None = None) -> int:
             "mujoco_version": mujoco.__version__,
             "kp": args.kp,
             "kd": args.kd,
+            "latency_steps": args.latency,
+            "sixbar": args.sixbar,
+            "settle_s": args.settle_s,
             "largest_validated_dt": best,
             "results": results,
         }
