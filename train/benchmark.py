@@ -391,7 +391,8 @@ class MujocoRunner:
         self.model = mjr.build_model(dt)
         self.data = mujoco.MjData(self.model)
         targets = mjr.trot_targets(mjr.TROT_SECONDS)
-        self.rows = [np.ascontiguousarray(r) for r in targets]
+        rows = mjr.replay_ctrl(self.model, targets, mjr.SERVO_LATENCY)  # the servos' ctrl
+        self.rows = [np.ascontiguousarray(r) for r in rows]
         self.counts = [int(n) for n in mjr._hold_counts(len(targets), dt, mjr.CONTROL_DT)]
         mjr.initial_state(self.model, self.data)
         self.k = 0
