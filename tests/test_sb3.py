@@ -196,7 +196,7 @@ def test_attrs_methods_and_wrapping() -> None:
     assert env.has_attr("physics_dt")
     assert not env.has_attr("no_such_attr")
     assert env.get_attr("max_episode_steps") == [1000] * 3
-    assert set(ATTRS) == {"render_mode", "action_mode", "terrain", "gait"} | {
+    assert set(ATTRS) == {"render_mode", "action_mode", "terrain", "gait", "physics"} | {
         "max_episode_steps",
         "dt",
         "physics_dt",

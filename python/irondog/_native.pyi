@@ -16,6 +16,7 @@ __all__ = [
     "LEG_NAMES",
     "OBS_LAYOUT",
     "OBS_SIZE",
+    "PHYSICS_ENGINES",
     "REWARD_TERMS",
     "BatchSim",
     "Robot",
@@ -52,6 +53,7 @@ DEFAULT_CONFIG_TOML: str
 OBS_LAYOUT: list[tuple[str, int, str, str]]
 OBS_SIZE: int
 REWARD_TERMS: list[str]
+PHYSICS_ENGINES: list[str]
 GAIT_PATTERNS: list[str]
 GAIT_PRESETS: list[str]
 
@@ -170,6 +172,8 @@ class BatchSim:
     def control_dt(self) -> float: ...
     @property
     def physics_dt(self) -> float: ...
+    @property
+    def physics(self) -> str: ...
     @property
     def observations(self) -> _F32: ...
     @property

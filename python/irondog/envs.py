@@ -44,6 +44,16 @@ TERRAINS: tuple[str, ...] = ("flat", "rough", "slope", "tilt")
 GAITS: tuple[str, ...] = tuple(_native.GAIT_PATTERNS)
 """The ``gait`` values: the baseline's gait pattern."""
 
+PHYSICS_ENGINES: tuple[str, ...] = tuple(_native.PHYSICS_ENGINES)
+"""The ``physics`` values: the engine that steps the robot (the config key ``physics.engine``)."""
+
+CONFIG_KWARGS: dict[str, str] = {
+    "max_episode_steps": "task.max_episode_steps",
+    "physics": "physics.engine",
+}
+"""The env arguments that stand for a config key, and that key: given (not None), each overrides
+its key, also over a ``config`` dict that sets it; ``None`` keeps the config's value."""
+
 RENDER_MODES: tuple[str, ...] = ("rgb_array",)
 """The ``render_mode`` values besides ``None``."""
 
@@ -170,21 +180,24 @@ def _reset_mask(options: dict[str, Any] | None, n: int) -> npt.NDArray[np.bool_]
     return mask
 
 
-def robot_with_limit(config: ConfigArg, max_episode_steps: int | None) -> Robot:
-    """The robot of ``config`` (None, a TOML path or a dict of dotted overrides), with
-    ``task.max_episode_steps`` set to ``max_episode_steps`` when that is given: the argument
-    overrides the config's key, which is otherwise the episode limit (shipped: 1000). Every env
-    of irondog (:class:`TrotEnv`, :class:`TrotVectorEnv`, :class:`irondog.sb3.IronDogVecEnv`)
-    builds its robot here, so the limit has one source of truth."""
-    extra: list[tuple[str, Any]] = (
-        [] if max_episode_steps is None else [("task.max_episode_steps", max_episode_steps)]
-    )
+def env_robot(
+    config: ConfigArg, *, max_episode_steps: int | None = None, physics: str | None = None
+) -> Robot:
+    """The robot of ``config`` (None, a TOML path or a dict of dotted overrides) with the
+    :data:`CONFIG_KWARGS` given (not None) set: ``max_episode_steps`` overrides
+    ``task.max_episode_steps`` (shipped: 1000) and ``physics`` ``physics.engine``, also over a
+    config dict's value. Every env of irondog (:class:`TrotEnv`, :class:`TrotVectorEnv`,
+    :class:`irondog.sb3.IronDogVecEnv`) builds its robot here, so each of these settings has one
+    source of truth: the robot's config."""
+    given = {"max_episode_steps": max_episode_steps, "physics": physics}
+    extra = [(CONFIG_KWARGS[k], v) for k, v in given.items() if v is not None]
     if config is None:
         return default_robot() if not extra else Robot(None, extra)
     if isinstance(config, str | os.PathLike):
         return Robot(Path(config).read_text(encoding="utf-8"), extra)
     if isinstance(config, Mapping):
-        items = [(str(k), v) for k, v in config.items() if not (extra and k == extra[0][0])]
+        overridden = {k for k, _ in extra}
+        items = [(str(k), v) for k, v in config.items() if k not in overridden]
         return Robot(None, items + extra)
     raise ArgumentError(
         f"config: expected None, a path or a dict of overrides, got {type(config).__name__}"
@@ -202,6 +215,11 @@ def _task_config(robot: Robot) -> dict[str, Any]:
     return task
 
 
+def _engine_default() -> str:
+    """The shipped config's ``physics.engine``."""
+    return str(tomllib.loads(default_robot().config_toml())["physics"]["engine"])
+
+
 def _make_sim(
     num_envs: int,
     action_mode: str,
@@ -211,19 +229,21 @@ def _make_sim(
     render_mode: str | None,
     max_episode_steps: int | None,
     gait: str,
+    physics: str | None,
 ) -> tuple[_native.BatchSim, int]:
     """Check every argument, then build the native batch; returns it and its episode limit."""
     _choice_arg("action_mode", action_mode, ACTION_MODES)
     _choice_arg("terrain", terrain, TERRAINS)
     _choice_arg("render_mode", render_mode, (None, *RENDER_MODES))
     _choice_arg("gait", gait, GAITS)
+    _choice_arg("physics", physics, (None, *PHYSICS_ENGINES))
     threads = _int_arg("num_threads", num_threads, 0)
     limit = (
         None
         if max_episode_steps is None
         else _int_arg("max_episode_steps", max_episode_steps, 1, _STEPS_END)
     )
-    robot = robot_with_limit(config, limit)
+    robot = env_robot(config, max_episode_steps=limit, physics=physics)
     try:
         sim = _native.BatchSim(
             robot,
@@ -316,14 +336,24 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         gait: str = "trot",
+        physics: str | None = None,
     ) -> None:
         self._frames = _Frames()
         self.sim, self.max_episode_steps = _make_sim(
-            1, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
+            1,
+            action_mode,
+            terrain,
+            config,
+            num_threads,
+            render_mode,
+            max_episode_steps,
+            gait,
+            physics,
         )
         self.action_mode = action_mode
         self.terrain = terrain
         self.gait = gait
+        self.physics: str = self.sim.physics
         self.render_mode = render_mode
         self.dt: float = self.sim.control_dt
         self.physics_dt: float = self.sim.physics_dt
@@ -417,17 +447,27 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
         max_episode_steps: int | None = None,
         gait: str = "trot",
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        physics: str | None = None,
     ) -> None:
         self._frames = _Frames()
         n = _int_arg("num_envs", num_envs, 1)
         mode = _autoreset_arg(autoreset_mode)
         self.sim, self.max_episode_steps = _make_sim(
-            n, action_mode, terrain, config, num_threads, render_mode, max_episode_steps, gait
+            n,
+            action_mode,
+            terrain,
+            config,
+            num_threads,
+            render_mode,
+            max_episode_steps,
+            gait,
+            physics,
         )
         self.num_envs = n
         self.action_mode = action_mode
         self.terrain = terrain
         self.gait = gait
+        self.physics: str = self.sim.physics
         self.render_mode = render_mode
         self.autoreset_mode: AutoresetMode = mode
         self.dt: float = self.sim.control_dt
@@ -716,6 +756,13 @@ def _args_table(threads_default: str, vector: bool) -> str:
             "`task.max_episode_steps`, which `None` keeps (shipped: 1000)",
         ),
         ("gait", "str", '"trot"', f"the baseline's gait pattern, one of {GAITS}"),
+        (
+            "physics",
+            "str or None",
+            "None",
+            f"the physics engine, one of {PHYSICS_ENGINES}; when given it overrides the config's "
+            f'`physics.engine`, which `None` keeps (shipped: "{_engine_default()}")',
+        ),
     ]
     if vector:
         rows.append(
@@ -801,9 +848,11 @@ def _doc(vector: bool) -> str:
 ## Description
 {what} The robot (2.57 kg, 12 servos, the knee driven through a Watt six-bar) follows a
 velocity command with a 14-point Bezier gait (``gait``: trot by default); the policy acts at
-{_fmt(1.0 / dt)} Hz (``dt`` = {_fmt(dt)} s) on top of that baseline, while the physics (rapier3d)
-runs at ``physics_dt`` with the servo model (PD, torque-speed limit, latency). In the residual
-action modes the zero action *is* the Bezier trot (:class:`irondog.policies.BezierTrot`).
+{_fmt(1.0 / dt)} Hz (``dt`` = {_fmt(dt)} s) on top of that baseline, while the physics runs at
+``physics_dt`` with the servo model (PD, torque-speed limit, latency) on the engine ``physics``
+names: ``"tree"``, irondog's own reduced-coordinate engine for this robot, or ``"rapier"``,
+rapier3d's multibody, the reference engine (shipped default: ``"{_engine_default()}"``). In the
+residual action modes the zero action *is* the Bezier trot (:class:`irondog.policies.BezierTrot`).
 
 The native batch already uses the cores: do not wrap these envs in SB3's ``SubprocVecEnv`` or
 Gymnasium's ``AsyncVectorEnv`` (the processes would compete for the same cores); use
@@ -874,17 +923,19 @@ num_envs=N, vectorization_mode="vector_entry_point", **kw)``, or the class direc
 {_args_table(threads_default, vector)}
 
 Bad values raise ``ValueError`` naming the argument with what was expected and what was given.
-``dt`` (the control step, s), ``physics_dt`` (s), ``max_episode_steps`` and ``sim`` are
-attributes. ``reset(seed=s)`` seeds the episode and ``np_random``; ``reset()`` continues the seed
-stream, so episodes differ yet are reproducible after a seeded reset. ``reset`` returns an empty
-``info``. {info_text} Step ``info`` keys: {", ".join(f"``{k}``" for k in INFO_KEYS)}.
+``dt`` (the control step, s), ``physics_dt`` (s), ``physics`` (the engine in use),
+``max_episode_steps`` and ``sim`` are attributes. ``reset(seed=s)`` seeds the episode and
+``np_random``; ``reset()`` continues the seed stream, so episodes differ yet are reproducible
+after a seeded reset. ``reset`` returns an empty ``info``. {info_text}
+Step ``info`` keys: {", ".join(f"``{k}``" for k in INFO_KEYS)}.
 
 ## Version History
 * v0: initial version. Since then (same id, the task unchanged): the vector env's
   ``autoreset_mode`` (``NEXT_STEP`` by default, as ``SyncVectorEnv``; before, ``SAME_STEP``
   only), seed lists and list reset masks, vector info dtypes and all-False keys as
-  ``SyncVectorEnv``'s, and ``max_episode_steps`` overriding a config dict's key instead of
-  having to agree with it.
+  ``SyncVectorEnv``'s, ``max_episode_steps`` overriding a config dict's key instead of
+  having to agree with it, and the ``physics`` argument (the engine: ``"tree"`` or
+  ``"rapier"``, the config key ``physics.engine``; before, rapier only).
 """
 
 
@@ -894,13 +945,15 @@ TrotVectorEnv.__doc__ = _doc(vector=True)
 __all__ = [
     "ACTION_MODES",
     "AUTORESET_MODES",
+    "CONFIG_KWARGS",
     "GAITS",
     "INFO_KEYS",
+    "PHYSICS_ENGINES",
     "RENDER_MODES",
     "REWARD_INFO_KEYS",
     "TERRAINS",
     "TrotEnv",
     "TrotVectorEnv",
+    "env_robot",
     "episode_limit",
-    "robot_with_limit",
 ]

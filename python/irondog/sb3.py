@@ -27,7 +27,7 @@ from gymnasium import spaces
 
 import irondog
 from irondog import _native
-from irondog.envs import ACTION_MODES, TERRAINS, episode_limit, robot_with_limit
+from irondog.envs import ACTION_MODES, PHYSICS_ENGINES, TERRAINS, env_robot, episode_limit
 from irondog.errors import ArgumentError
 from irondog.extras import extra_hint
 from irondog.robot import ConfigArg, Robot
@@ -57,6 +57,7 @@ ATTRS = (
     "action_mode",
     "terrain",
     "gait",
+    "physics",
     "max_episode_steps",
     "dt",
     "physics_dt",
@@ -94,6 +95,9 @@ class IronDogVecEnv(VecEnv):
             config's ``task.max_episode_steps``, which ``None`` keeps (shipped: 1000, 20 s), as
             in :class:`irondog.envs.TrotEnv`.
         gait: the baseline gait pattern (``"trot"`` by default).
+        physics: the physics engine, ``"tree"`` or ``"rapier"``; when given it overrides the
+            config's ``physics.engine``, which ``None`` keeps, as in
+            :class:`irondog.envs.TrotEnv`.
         seed: the base seed of the first :meth:`reset`; ``None`` draws one.
     """
 
@@ -107,6 +111,7 @@ class IronDogVecEnv(VecEnv):
         num_threads: int = 0,
         max_episode_steps: int | None = None,
         gait: str = "trot",
+        physics: str | None = None,
         seed: int | None = None,
     ) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
@@ -115,6 +120,10 @@ class IronDogVecEnv(VecEnv):
             raise ArgumentError(f"action_mode: expected one of {ACTION_MODES}, got {action_mode!r}")
         if terrain not in TERRAINS:
             raise ArgumentError(f"terrain: expected one of {TERRAINS}, got {terrain!r}")
+        if physics is not None and physics not in PHYSICS_ENGINES:
+            raise ArgumentError(
+                f"physics: expected None or one of {PHYSICS_ENGINES}, got {physics!r}"
+            )
         if max_episode_steps is not None and (
             isinstance(max_episode_steps, bool)
             or not isinstance(max_episode_steps, int)
@@ -129,7 +138,7 @@ class IronDogVecEnv(VecEnv):
         if seed is not None:
             _check_seed("seed", seed)
         self._sim: _native.BatchSim | None = None
-        self._robot = robot_with_limit(config, max_episode_steps)
+        self._robot = env_robot(config, max_episode_steps=max_episode_steps, physics=physics)
         self._sim = _native.BatchSim(
             self._robot,
             num_envs,
@@ -141,6 +150,7 @@ class IronDogVecEnv(VecEnv):
         self.action_mode = action_mode
         self.terrain = terrain
         self.gait = gait
+        self.physics: str = self._sim.physics
         self.max_episode_steps = episode_limit(self._robot)
         self.dt = self._sim.control_dt
         self.physics_dt = self._sim.physics_dt
@@ -150,6 +160,7 @@ class IronDogVecEnv(VecEnv):
             "action_mode": action_mode,
             "terrain": terrain,
             "gait": gait,
+            "physics": self.physics,
             "max_episode_steps": self.max_episode_steps,
             "dt": self.dt,
             "physics_dt": self.physics_dt,

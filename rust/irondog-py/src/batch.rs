@@ -14,6 +14,7 @@ use pyo3::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::robot::Robot;
+use irondog_core::config::EngineKind;
 use irondog_core::gait::Pattern;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::batch::ACTION_SIZE;
@@ -213,6 +214,7 @@ pub struct BatchSim {
     sim: Batch,
     control_dt: f64,
     physics_dt: f64,
+    engine: EngineKind,
     obs: Py<PyArray2<f32>>,
     reward: Py<PyArray1<f32>>,
     reward_terms: Py<PyArray2<f32>>,
@@ -392,6 +394,7 @@ impl BatchSim {
             ..EnvOptions::default()
         };
         let model = robot.model.clone();
+        let engine = model.config.physics.engine;
         let sim = py.detach(move || Batch::new(&model, opts, n, threads))?;
         let (control_dt, physics_dt) = match sim.env(0) {
             Some(e) => (e.dt(), e.physics_dt()),
@@ -401,6 +404,7 @@ impl BatchSim {
             sim,
             control_dt,
             physics_dt,
+            engine,
             obs: PyArray2::zeros(py, [n, OBS_SIZE], false).unbind(),
             reward: PyArray1::zeros(py, n, false).unbind(),
             reward_terms: PyArray2::zeros(py, [n, N_REWARD_TERMS], false).unbind(),
@@ -495,6 +499,13 @@ impl BatchSim {
     #[getter]
     fn physics_dt(&self) -> f64 {
         self.physics_dt
+    }
+
+    /// The physics engine stepping the worlds: `"tree"` or `"rapier"` (the robot config's
+    /// `physics.engine`).
+    #[getter]
+    fn physics(&self) -> &'static str {
+        self.engine.name()
     }
 
     /// Observations, (N, OBS_SIZE) float32 (reused array).

@@ -29,6 +29,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_LAYOUT", layout)?;
     m.add("OBS_SIZE", irondog_core::task::OBS_SIZE)?;
     m.add("REWARD_TERMS", irondog_core::task::REWARD_TERMS.to_vec())?;
+    m.add(
+        "PHYSICS_ENGINES",
+        irondog_core::config::EngineKind::NAMES.to_vec(),
+    )?;
     robot::register(m)?;
     kinematics::register(m)?;
     gait::register(m)?;
