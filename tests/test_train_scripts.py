@@ -698,6 +698,27 @@ def test_scenario_time_limit_has_one_source(tmp_path: Path) -> None:
         common.scenario_kwargs({"num_threads": 2})
 
 
+def test_scenario_engine_has_one_source() -> None:
+    shipped = common.scenario_kwargs({})
+    engine = irondog.envs.config_kwargs(irondog.make_robot())["physics"]
+    assert shipped["physics"] == engine == shipped["config"]["physics.engine"]
+    for base, kw in (
+        ({"physics": "tree"}, {}),
+        ({}, {"physics": "tree"}),
+        ({}, {"overrides": {"physics.engine": "tree"}}),
+        ({"physics": "rapier"}, {"physics": "tree"}),
+    ):
+        got = common.scenario_kwargs(base, **kw)
+        assert got["physics"] == "tree" == got["config"]["physics.engine"], (base, kw)
+    assert "physics tree" in common.describe_scenario(common.scenario_kwargs({}, physics="tree"))
+    with pytest.raises(ValueError, match=r"^physics: expected one of \('tree', 'rapier'\), got 'x"):
+        common.scenario_kwargs({}, physics="x")
+    with pytest.raises(ValueError, match=r"env_kwargs\.physics: expected the config's"):
+        common.scenario_kwargs({"physics": "tree", "config": {"physics.engine": "rapier"}})
+    with pytest.raises(ValueError, match=r"^physics: expected the --config-override"):
+        common.scenario_kwargs({}, physics="tree", overrides={"physics.engine": "rapier"})
+
+
 def test_evaluate_honours_a_config_time_limit(tmp_path: Path) -> None:
     out_json = tmp_path / "eval.json"
     out = _run(

@@ -1,10 +1,12 @@
 """Helpers shared by train/train.py and train/evaluate.py: YAML that reads ``1e-4`` as a number,
 the hyperparameter file, the scenario (env kwargs and the robot config they make) and JSON output.
 
-The scenario's time limit has one source of truth, the config key ``task.max_episode_steps``: an
-``env_kwargs`` ``max_episode_steps`` or a ``--max-episode-steps`` flag sets that key (and must
-agree with it where both are given), and the value the scripts use is read back from the robot
-the config makes, so a partial TOML's or the shipped config's limit is honoured too.
+The scenario's time limit and physics engine each have one source of truth, a config key
+(``irondog.envs.CONFIG_KWARGS``: ``task.max_episode_steps``, ``physics.engine``): an
+``env_kwargs`` ``max_episode_steps`` or ``physics``, or a ``--max-episode-steps`` or
+``--physics`` flag, sets that key (and must agree with it where both are given), and the value
+the scripts use is read back from the robot the config makes, so a partial TOML's or the shipped
+config's value is honoured too.
 """
 
 from __future__ import annotations
@@ -24,7 +26,14 @@ with extra_hint("train", "the train/ scripts"):
     import yaml
 
 import irondog
-from irondog.envs import ACTION_MODES, GAITS, TERRAINS, episode_limit
+from irondog.envs import (
+    ACTION_MODES,
+    CONFIG_KWARGS,
+    GAITS,
+    PHYSICS_ENGINES,
+    TERRAINS,
+    config_kwargs,
+)
 from irondog.robot import valid_config_keys
 
 HERE = Path(__file__).resolve().parent
@@ -32,12 +41,15 @@ DEFAULT_HYPERPARAMS = HERE / "hyperparams" / "ppo.yml"
 DEFAULT_ENV_ID = "irondog/Trot-v0"
 REPO = HERE.parent
 
-ENV_KWARG_NAMES = ("action_mode", "terrain", "max_episode_steps", "gait", "config")
+ENV_KWARG_NAMES = ("action_mode", "terrain", "max_episode_steps", "gait", "physics", "config")
 """The keys an ``env_kwargs`` block (the scenario) may hold: those of
 ``irondog.sb3.IronDogVecEnv`` but the thread count, which the scripts' ``--num-threads`` sets."""
 
-LIMIT_KEY = "task.max_episode_steps"
+LIMIT_KEY = CONFIG_KWARGS["max_episode_steps"]
 """The config key of the episode time limit (20 ms control steps)."""
+
+ENGINE_KEY = CONFIG_KWARGS["physics"]
+"""The config key of the physics engine."""
 
 
 class Loader(yaml.SafeLoader):
@@ -141,6 +153,7 @@ def scenario_kwargs(
     action_mode: str | None = None,
     gait: str | None = None,
     max_episode_steps: int | None = None,
+    physics: str | None = None,
     overrides: Mapping[str, Any] | None = None,
     base_dir: Path | None = None,
 ) -> dict[str, Any]:
@@ -151,30 +164,38 @@ def scenario_kwargs(
     ``base["config"]`` may be a dict of dotted overrides or a partial TOML path (relative to
     ``base_dir``), flattened into a dict. The result names its action mode, terrain and gait
     (the envs' defaults where ``base`` is silent). Its ``config`` always holds
-    :data:`LIMIT_KEY` and its ``max_episode_steps`` equals it: from the flag, else the
-    overrides, else ``base``'s, else the config's own value.
+    :data:`LIMIT_KEY` and :data:`ENGINE_KEY`, and its ``max_episode_steps`` and ``physics``
+    equal them: each from the flag, else the overrides, else ``base``'s, else the config's own
+    value.
     """
     unknown = sorted(set(base) - set(ENV_KWARG_NAMES))
     if unknown:
         raise ValueError(f"env_kwargs: expected keys among {ENV_KWARG_NAMES}, got {unknown}")
     kw = copy.deepcopy(dict(base))
     config = _config_dict(kw.get("config"), base_dir)
-    limit = kw.get("max_episode_steps")
-    if limit is not None and LIMIT_KEY in config and config[LIMIT_KEY] != limit:
-        raise ValueError(
-            f"env_kwargs.max_episode_steps: expected the config's {LIMIT_KEY} "
-            f"{config[LIMIT_KEY]!r} when both are given, got {limit!r}"
-        )
-    if limit is not None:
-        config[LIMIT_KEY] = limit
+    if kw.get("physics") is not None:
+        _choice("env_kwargs.physics", kw["physics"], PHYSICS_ENGINES)
+    if physics is not None:
+        _choice("physics", physics, PHYSICS_ENGINES)
     extra = dict(overrides or {})
-    if max_episode_steps is not None:
-        if LIMIT_KEY in extra and extra[LIMIT_KEY] != max_episode_steps:
+    flags = {"max_episode_steps": max_episode_steps, "physics": physics}
+    for name, key in CONFIG_KWARGS.items():
+        value = kw.get(name)
+        if value is not None and key in config and config[key] != value:
             raise ValueError(
-                f"max_episode_steps: expected the --config-override {LIMIT_KEY} "
-                f"{extra[LIMIT_KEY]!r} when both are given, got {max_episode_steps!r}"
+                f"env_kwargs.{name}: expected the config's {key} {config[key]!r} when both are "
+                f"given, got {value!r}"
             )
-        extra[LIMIT_KEY] = max_episode_steps
+        if value is not None:
+            config[key] = value
+        flag = flags[name]
+        if flag is not None:
+            if key in extra and extra[key] != flag:
+                raise ValueError(
+                    f"{name}: expected the --config-override {key} {extra[key]!r} when both "
+                    f"are given, got {flag!r}"
+                )
+            extra[key] = flag
     config.update(extra)
     for name, value, default, choices in (
         ("action_mode", action_mode, "residual_foot", ACTION_MODES),
@@ -186,9 +207,10 @@ def scenario_kwargs(
     steps = config.get(LIMIT_KEY)
     if steps is not None and (isinstance(steps, bool) or not isinstance(steps, int) or steps < 1):
         raise ValueError(f"max_episode_steps: expected an integer ≥ 1, got {steps!r}")
-    config[LIMIT_KEY] = episode_limit(irondog.make_robot(config))
+    for name, value in config_kwargs(irondog.make_robot(config)).items():
+        config[CONFIG_KWARGS[name]] = value
+        kw[name] = value
     kw["config"] = config
-    kw["max_episode_steps"] = config[LIMIT_KEY]
     return kw
 
 
@@ -196,13 +218,15 @@ def scenario_from_flags(
     base: Mapping[str, Any], args: Any, base_dir: Path | None = None
 ) -> dict[str, Any]:
     """:func:`scenario_kwargs` of ``base`` with the scenario flags the scripts share (``terrain``,
-    ``action_mode``, ``gait``, ``max_episode_steps`` and ``config_override`` of ``args``)."""
+    ``action_mode``, ``gait``, ``max_episode_steps``, ``physics`` and ``config_override`` of
+    ``args``)."""
     return scenario_kwargs(
         base,
         terrain=args.terrain,
         action_mode=args.action_mode,
         gait=args.gait,
         max_episode_steps=args.max_episode_steps,
+        physics=args.physics,
         overrides=parse_overrides(args.config_override),
         base_dir=base_dir,
     )
@@ -218,11 +242,11 @@ def check_lower_bounds(values: Sequence[tuple[str, int | None, int]]) -> None:
 
 def describe_scenario(kw: Mapping[str, Any]) -> str:
     """One line per part of a scenario, for printing."""
-    head = ", ".join(
-        f"{k} {kw[k]}" for k in ("action_mode", "terrain", "gait", "max_episode_steps") if k in kw
-    )
+    names = ("action_mode", "terrain", "gait", "max_episode_steps", "physics")
+    head = ", ".join(f"{k} {kw[k]}" for k in names if k in kw)
     config = kw.get("config") or {}
-    lines = [head] + [f"  {k} = {v}" for k, v in config.items() if k != LIMIT_KEY]
+    echoed = set(CONFIG_KWARGS.values())
+    lines = [head] + [f"  {k} = {v}" for k, v in config.items() if k not in echoed]
     return "\n".join(lines)
 
 

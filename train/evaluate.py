@@ -3,7 +3,7 @@ trained run folder of train/train.py or train/train_rllib.py (or one of their ch
 alone or two side by side (``--compare``).
 
 The scenario is the one the policy was trained on: the saved ``env_kwargs`` (action mode,
-terrain, gait, time limit, config overrides) of the first run among ``--policy`` and
+terrain, gait, time limit, physics engine, config overrides) of the first run among ``--policy`` and
 ``--compare``, or those of train/hyperparams/ppo.yml when both are ``trot``. Flags override it;
 the scenario used is printed and written to the JSON. Episode k uses seed ``seed + k``; all
 episodes of a policy run together in one native batch.
@@ -619,6 +619,9 @@ class Args:
     max_episode_steps: int | None = None
     """Episode time limit in 20 ms steps: sets the config's ``task.max_episode_steps``
     (default: the scenario's)."""
+    physics: str | None = None
+    """Physics engine: tree or rapier; sets the config's ``physics.engine`` (default: the
+    scenario's, else the config's)."""
     config_override: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """A config override KEY=VALUE (repeatable), merged over the scenario, e.g.
     ``task.randomization.push_rate=0.5``."""
@@ -661,7 +664,7 @@ def scenario(args: Args) -> tuple[dict[str, Any], str]:
     kw = scenario_from_flags(base, args, base_dir)
     given = [
         f"--{name.replace('_', '-')}"
-        for name in ("terrain", "action_mode", "gait", "max_episode_steps")
+        for name in ("terrain", "action_mode", "gait", "max_episode_steps", "physics")
         if getattr(args, name) is not None
     ]
     given += ["--config-override"] if args.config_override else []
@@ -810,7 +813,7 @@ def _note_other_scenario(spec: str, kw: Mapping[str, Any]) -> None:
     """Print which parts of ``spec``'s own training scenario differ from ``kw``."""
     run = _run_dir(Path(spec))
     own = scenario_kwargs(read_yaml(run / "config.yml")["env_kwargs"], base_dir=run)
-    keys = [k for k in ("terrain", "gait", "max_episode_steps") if own[k] != kw[k]]
+    keys = [k for k in ("terrain", "gait", "max_episode_steps", "physics") if own[k] != kw[k]]
     keys += [
         k
         for k in sorted(set(own["config"]) | set(kw["config"]))

@@ -47,6 +47,7 @@ with extra_hint("train", "train/train.py"):
     )
 
 import irondog
+from irondog.envs import CONFIG_KWARGS
 
 if TYPE_CHECKING:
     from stable_baselines3 import PPO
@@ -124,6 +125,9 @@ class Args:
     max_episode_steps: int | None = None
     """Episode time limit in 20 ms steps: sets the config's ``task.max_episode_steps`` (default:
     the hyperparameter file's, else the config's)."""
+    physics: str | None = None
+    """Physics engine: tree or rapier; sets the config's ``physics.engine`` (default: the
+    hyperparameter file's, else the config's)."""
     config_override: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """A robot/task config override KEY=VALUE (repeatable), e.g.
     ``task.reward.scales.energy=-2e-3``; merged over the hyperparameter file's."""
@@ -369,7 +373,7 @@ def _resume_plan(args: Args, run_dir: Path) -> Plan:
 
     differs("--num-envs", args.num_envs, hp["n_envs"])
     differs("--seed", args.seed, seed)
-    for name in ("terrain", "action_mode", "gait", "max_episode_steps"):
+    for name in ("terrain", "action_mode", "gait", "max_episode_steps", "physics"):
         differs(f"--{name.replace('_', '-')}", getattr(args, name), env_kwargs[name])
     config = env_kwargs["config"]
     robot = irondog.make_robot(config).config_toml()
@@ -411,8 +415,8 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     torch.set_num_threads(args.torch_threads)
     hp = p.hyperparams
     seed = session_seed(p.seed, p.session)
-    # The time limit is the config's task.max_episode_steps (env_kwargs echoes it).
-    kw = {k: v for k, v in p.env_kwargs.items() if k != "max_episode_steps"}
+    # The time limit and the engine are config keys (env_kwargs echoes them: CONFIG_KWARGS).
+    kw = {k: v for k, v in p.env_kwargs.items() if k not in CONFIG_KWARGS}
     env = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **kw)
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:

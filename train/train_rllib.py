@@ -106,6 +106,9 @@ class Args:
     max_episode_steps: int | None = None
     """Episode time limit in 20 ms steps: sets the config's ``task.max_episode_steps`` (default:
     the scenario's, else the config's)."""
+    physics: str | None = None
+    """Physics engine: tree or rapier; sets the config's ``physics.engine`` (default: the
+    scenario's, else the config's)."""
     config_override: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
     """A robot/task config override KEY=VALUE (repeatable), merged over the scenario's."""
     hyperparam: Annotated[tuple[str, ...], tyro.conf.UseAppendAction] = ()
@@ -244,7 +247,7 @@ def _resume_plan(args: Args, run_dir: Path) -> Plan:
         "--num-envs-per-env-runner", args.num_envs_per_env_runner, hp["num_envs_per_env_runner"]
     )
     differs("--seed", args.seed, seed)
-    for name in ("terrain", "action_mode", "gait", "max_episode_steps"):
+    for name in ("terrain", "action_mode", "gait", "max_episode_steps", "physics"):
         differs(f"--{name.replace('_', '-')}", getattr(args, name), env_kwargs[name])
     for flag, given in (
         ("--config-override", args.config_override),

@@ -204,6 +204,19 @@ def env_robot(
     )
 
 
+def config_kwargs(robot: Robot) -> dict[str, Any]:
+    """The values of the :data:`CONFIG_KWARGS` in ``robot``'s config, by argument name: what an
+    env built on ``robot`` uses (``{"max_episode_steps": 1000, "physics": "rapier"}``, shipped)."""
+    table = tomllib.loads(robot.config_toml())
+    out: dict[str, Any] = {}
+    for name, key in CONFIG_KWARGS.items():
+        node: Any = table
+        for part in key.split("."):
+            node = node[part]
+        out[name] = node
+    return out
+
+
 def episode_limit(robot: Robot) -> int:
     """The robot's ``task.max_episode_steps``: the control steps after which an episode is
     truncated."""
@@ -954,6 +967,7 @@ __all__ = [
     "TERRAINS",
     "TrotEnv",
     "TrotVectorEnv",
+    "config_kwargs",
     "env_robot",
     "episode_limit",
 ]
