@@ -55,6 +55,7 @@ def test_quick_json_keys(quick: dict[str, Any]) -> None:
     for key in (
         "schema",
         "api_path",
+        "physics",
         "control_dt",
         "physics_dt",
         "machine",
@@ -70,6 +71,7 @@ def test_quick_json_keys(quick: dict[str, Any]) -> None:
     ):
         assert key in quick, key
     assert quick["schema"] == benchmark.SCHEMA
+    assert quick["physics"] == irondog.envs.config_kwargs(irondog.make_robot())["physics"]
     assert quick["control_dt"] == pytest.approx(0.02)
     assert set(quick["ratios"]) == {"threads", "api_vs_bare", "irondog_vs_mujoco"}
     assert set(quick["real_time_factor"]) == {
@@ -171,12 +173,27 @@ def test_help() -> None:
         ("irondog_ladder", (-0.001,)),
         ("settle_s", (-0.5,)),
         ("seed", -1),
+        ("physics", "bogus"),
     ],
 )
 def test_bad_args_raise_naming_the_field(field: str, value: object) -> None:
     args = benchmark.Args(**{field: value})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=f"^{field}: expected .*, got "):
         benchmark.main(args)
+
+
+@pytest.mark.parametrize("engine", ["tree", "rapier"])
+def test_physics_reaches_every_irondog_runner(engine: str) -> None:
+    actions = benchmark.random_actions(2, 0)
+    api = benchmark.ApiRunner(2, 1, 0, actions, engine)
+    sb3 = benchmark.Sb3Runner(2, 1, 0, actions, engine)
+    assert api.env.unwrapped.physics == engine and sb3.env.physics == engine
+    robot = irondog.make_robot(benchmark.engine_config(engine))
+    assert benchmark.BareRunner(robot, 2, 1, 0, actions).sim.physics == engine
+    for runner in (api, sb3):
+        runner.step()
+        runner.close()
+    assert benchmark.engine_config(None) == {}
 
 
 def test_quick_overrides_the_sizes() -> None:

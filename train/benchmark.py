@@ -36,7 +36,8 @@ What is measured, all in one run:
 
 JSON keys (stable):
 
-* ``schema`` (``"irondog.benchmark/1"``), ``api_path``, ``control_dt``, ``physics_dt`` (s),
+* ``schema`` (``"irondog.benchmark/1"``), ``api_path``, ``physics`` (irondog's engine,
+  ``"tree"`` or ``"rapier"``: ``--physics``, else the config's), ``control_dt``, ``physics_dt`` (s),
   ``machine`` (``cpu_count``, ``load_avg_start``, ``load_avg_end``, ``irondog_version``,
   ``mujoco_version``), ``args``, ``wall_s``.
 * ``throughput``: rows ``{path ("api" | "sb3" | "bare"), num_envs, num_threads, env_steps_per_s
@@ -131,6 +132,9 @@ class Args:
     """Also time the SB3 adapter (irondog.sb3.IronDogVecEnv, path "sb3") beside the API."""
     seed: int = 0
     """Base seed: env i of a batch is seeded with seed + i; the random actions use it too."""
+    physics: str | None = None
+    """irondog's physics engine, tree or rapier, in every irondog runner and validation
+    (default: the config's ``physics.engine``)."""
     quick: bool = False
     """Smoke mode (well under 30 s): N in (1, 16), 0.1 s windows, 2 repeats, a 2-rung MuJoCo
     ladder (4 and 5 ms), irondog at its built-in dt; overrides the fields above."""
@@ -172,6 +176,8 @@ def check_args(args: Args) -> None:
         raise bad("settle_s", "one or more finite times >= 0 (s)", args.settle_s)
     if args.seed < 0:
         raise bad("seed", "an integer >= 0", args.seed)
+    if args.physics is not None and args.physics not in irondog.envs.PHYSICS_ENGINES:
+        raise bad("physics", f"one of {irondog.envs.PHYSICS_ENGINES}", args.physics)
 
 
 def apply_quick(args: Args) -> Args:
@@ -181,6 +187,11 @@ def apply_quick(args: Args) -> Args:
 
 # ---------------------------------------------------------------------------------------------
 # Validation (the same test in both engines)
+
+
+def engine_config(physics: str | None) -> dict[str, Any]:
+    """The config override that selects ``physics`` (none for None: the config's engine)."""
+    return {} if physics is None else {irondog.envs.CONFIG_KWARGS["physics"]: physics}
 
 
 def physics_dt_key() -> str | None:
@@ -354,12 +365,14 @@ class ApiRunner(_CyclingRunner):
         num_threads: int,
         seed: int,
         actions: Sequence[npt.NDArray[np.float32]],
+        physics: str | None = None,
     ) -> None:
         self.env = gymnasium.make_vec(
             "irondog/Trot-v0",
             num_envs=num_envs,
             vectorization_mode="vector_entry_point",
             num_threads=num_threads,
+            physics=physics,
         )
         self.env.reset(seed=seed)
         self.actions = actions
@@ -376,8 +389,9 @@ class Sb3Runner(_CyclingRunner):
         num_threads: int,
         seed: int,
         actions: Sequence[npt.NDArray[np.float32]],
+        physics: str | None = None,
     ) -> None:
-        self.env = IronDogVecEnv(num_envs, num_threads=num_threads, seed=seed)
+        self.env = IronDogVecEnv(num_envs, num_threads=num_threads, seed=seed, physics=physics)
         self.env.reset()
         self.actions = actions
         self.k = 0
@@ -454,17 +468,17 @@ def random_actions(num_envs: int, seed: int) -> list[npt.NDArray[np.float32]]:
 def throughput(args: Args, control_dt: float) -> list[dict[str, Any]]:
     """The throughput rows: per N, every (path, threads) runner timed interleaved."""
     rows: list[dict[str, Any]] = []
-    robot = irondog.make_robot()
+    robot = irondog.make_robot(engine_config(args.physics))
     for n in args.num_envs:
         actions = random_actions(n, args.seed)
         steps: dict[tuple[str, int], Callable[[], None]] = {}
         closers: list[Callable[[], None]] = []
         for t in args.threads:
-            api = ApiRunner(n, t, args.seed, actions)
+            api = ApiRunner(n, t, args.seed, actions, args.physics)
             closers.append(api.close)
             steps[("api", t)] = api.step
             if args.sb3:
-                sb3 = Sb3Runner(n, t, args.seed, actions)
+                sb3 = Sb3Runner(n, t, args.seed, actions, args.physics)
                 closers.append(sb3.close)
                 steps[("sb3", t)] = sb3.step
             steps[("bare", t)] = BareRunner(robot, n, t, args.seed, actions).step
@@ -527,7 +541,7 @@ def api_decomposition(args: Args) -> list[dict[str, Any]]:
     side."""
     rows = []
     for n in args.num_envs:
-        api = ApiRunner(n, 1, args.seed, random_actions(n, args.seed))
+        api = ApiRunner(n, 1, args.seed, random_actions(n, args.seed), args.physics)
         env = api.env.unwrapped
         rate(api.step, args.warmup_s)
         timed = TimedSim(env.sim)
@@ -569,7 +583,8 @@ def per_core(
     actions = random_actions(1, args.seed)
     steps: dict[tuple[str, float | None], Callable[[], None]] = {}
     for dt in sorted(irondog_dts, key=lambda d: -1.0 if d is None else d):
-        robot = irondog.make_robot(None if dt is None else {str(dt_key): dt})
+        dt_config = {} if dt is None else {str(dt_key): dt}
+        robot = irondog.make_robot({**engine_config(args.physics), **dt_config})
         steps[("irondog", dt)] = BareRunner(robot, 1, 1, args.seed, actions).step
     for dt in sorted(mujoco_dts):
         steps[("mujoco", dt)] = MujocoRunner(dt).step
@@ -600,8 +615,8 @@ def run(args: Args) -> dict[str, Any]:
     """Run the whole benchmark (after :func:`check_args`) and return the JSON document."""
     t_start = time.perf_counter()
     load_start = list(os.getloadavg())
-    probe = _native.BatchSim(irondog.make_robot(), 1, num_threads=1)
-    control_dt, physics_dt = probe.control_dt, probe.physics_dt
+    probe = _native.BatchSim(irondog.make_robot(engine_config(args.physics)), 1, num_threads=1)
+    control_dt, physics_dt, physics = probe.control_dt, probe.physics_dt, probe.physics
     del probe
     dt_key = physics_dt_key()
 
@@ -612,7 +627,10 @@ def run(args: Args) -> dict[str, Any]:
     iron_ladders = []
     mj_ladders = []
     for settle in args.settle_s:
-        iron = [irondog_validate(dt, settle, dt_key=dt_key) for dt in irondog_rungs]
+        iron = [
+            irondog_validate(dt, settle, overrides=engine_config(args.physics), dt_key=dt_key)
+            for dt in irondog_rungs
+        ]
         mj = [mjr.validate_control_rate(dt, settle=settle) for dt in args.mujoco_ladder]
         iron_ladders.append(ladder_result(settle, iron))
         mj_ladders.append(ladder_result(settle, mj))
@@ -730,6 +748,7 @@ def run(args: Args) -> dict[str, Any]:
     out = {
         "schema": SCHEMA,
         "api_path": API_PATH,
+        "physics": physics,
         "control_dt": control_dt,
         "physics_dt": physics_dt,
         "machine": {
@@ -765,8 +784,9 @@ def report(out: dict[str, Any]) -> str:
     lines = [
         f"irondog {out['machine']['irondog_version']}, MuJoCo {out['machine']['mujoco_version']}, "
         f"{out['machine']['cpu_count']} CPUs, load {out['machine']['load_avg_start'][0]:.2f} -> "
-        f"{out['machine']['load_avg_end'][0]:.2f}; control dt {out['control_dt'] * 1e3:g} ms, "
-        f"physics dt {out['physics_dt'] * 1e3:g} ms; API = {out['api_path']}",
+        f"{out['machine']['load_avg_end'][0]:.2f}; irondog engine {out['physics']}, control dt "
+        f"{out['control_dt'] * 1e3:g} ms, physics dt {out['physics_dt'] * 1e3:g} ms; "
+        f"API = {out['api_path']}",
         "",
         "| N | threads | path | env steps/s | vs bare | overhead over bare | env steps/CPU s "
         "| CPU overhead | real-time factor |",
