@@ -3,6 +3,7 @@
 mod common;
 
 use irondog_core::RobotModel;
+use irondog_core::config::EngineKind;
 use irondog_sim::world::ServoIntegration;
 use irondog_sim::{Ground, Result, RobotWorld, WorldParams};
 
@@ -51,6 +52,25 @@ fn stands_five_seconds_at_6_7_ms_with_implicit_damping() -> Result<()> {
     assert!(s.max_drift < 2e-3, "{s:?}");
     assert!(s.max_foot_slip < 2e-3, "{s:?}");
     assert!(s.max_torque <= model.config.servo.stall_torque, "{s:?}");
+    Ok(())
+}
+
+/// The same bar on the tree engine at its default (implicit) servo PD, at 5 ms and at 10 ms.
+#[test]
+fn the_tree_engine_stands_five_seconds() -> Result<()> {
+    let model = RobotModel::default();
+    for dt in [0.005, 0.01] {
+        let mut p = WorldParams::new(&model);
+        p.engine = EngineKind::Tree;
+        p.dt = dt;
+        let s = common::stand(&model, p, 0.5, 5.0)?;
+        println!("tree engine standing at {} ms: {s:?}", dt * 1e3);
+        assert!(s.max_penetration < 2e-3, "{s:?}");
+        assert!(s.max_height_change < 5e-3, "{s:?}");
+        assert!(s.max_drift < 2e-3, "{s:?}");
+        assert!(s.max_foot_slip < 2e-3, "{s:?}");
+        assert!(s.max_torque <= model.config.servo.stall_torque, "{s:?}");
+    }
     Ok(())
 }
 

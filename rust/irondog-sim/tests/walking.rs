@@ -9,10 +9,11 @@
 //! prints the roll and pitch ranges beside the paper's real robot and its standing pose.
 
 use irondog_core::RobotModel;
+use irondog_core::config::EngineKind;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::Physics;
 use irondog_sim::rng::Rng;
-use irondog_sim::{Env, EnvOptions, Result, RobotWorld, WorldParams};
+use irondog_sim::{Env, EnvOptions, Result, World, WorldParams};
 
 /// The paper's real-robot trot (Fig. 22): roll and pitch ranges (°).
 const PAPER_TROT_ROLL: [f64; 2] = [-5.0, 16.0];
@@ -120,11 +121,11 @@ fn episode(env: &mut Env, seed: u64, max_steps: u32) -> Result<Episode> {
     Ok(out)
 }
 
-/// Run `n` episodes (seeds 0..n) of the zero-residual trot on flat ground at the default
+/// Run `n` episodes (seeds 0..n) of `model`'s zero-residual trot on flat ground at the default
 /// command, each `seconds` long (at most the episode limit), print what they measured, and
 /// check that none falls or ends early.
-fn walk(n: u64, seconds: f64) -> Result<Vec<Episode>> {
-    let (episodes, max_steps) = walk_model(&RobotModel::default(), n, seconds)?;
+fn walk(model: &RobotModel, n: u64, seconds: f64) -> Result<Vec<Episode>> {
+    let (episodes, max_steps) = walk_model(model, n, seconds)?;
     for e in &episodes {
         assert!(
             !e.fell,
@@ -226,7 +227,7 @@ fn standing_attitude(model: &RobotModel, noise: f64, seeds: u64) -> Result<Vec<[
                 let mut rng = Rng::new(seed);
                 p.joint_offset = std::array::from_fn(|_| rng.range(-noise, noise));
             }
-            let mut w = RobotWorld::new(model, p)?;
+            let mut w = World::new(model, p)?;
             let hold = w.servo_angles();
             for _ in 0..100 {
                 w.command_servos(&hold)?;
@@ -237,19 +238,32 @@ fn standing_attitude(model: &RobotModel, noise: f64, seeds: u64) -> Result<Vec<[
         .collect()
 }
 
+/// The robot on `engine`.
+fn on(engine: EngineKind) -> RobotModel {
+    let mut m = RobotModel::default();
+    m.config.physics.engine = engine;
+    m
+}
+
 /// The default suite (a debug build): 8 episodes of 3 s, no falls (the speed and heading
-/// figures are printed).
+/// figures are printed), on each engine.
 #[test]
 fn baseline_walks_eight_episodes_without_falling() -> Result<()> {
-    walk(8, 3.0)?;
+    walk(&on(EngineKind::Rapier), 8, 3.0)?;
     Ok(())
 }
 
 #[test]
-#[ignore = "the full 64-episode bar, run in --release"]
-fn baseline_walks_sixty_four_episodes() -> Result<()> {
-    let episodes = walk(64, 20.0)?;
-    let model = RobotModel::default();
+fn baseline_walks_eight_episodes_without_falling_on_the_tree_engine() -> Result<()> {
+    walk(&on(EngineKind::Tree), 8, 3.0)?;
+    Ok(())
+}
+
+/// The full bar on `engine`: 64 episodes of 20 s, the standing attitude and the open-loop trot.
+fn full_bar(engine: EngineKind) -> Result<()> {
+    let model = on(engine);
+    println!("engine: {engine}");
+    let episodes = walk(&model, 64, 20.0)?;
     let s = standing_attitude(&model, EnvOptions::default().joint_noise, 9)?;
     let (r, p): (Vec<f64>, Vec<f64>) = s.iter().map(|a| (a[0], a[1])).unzip();
     let range = |v: &[f64]| {
@@ -272,4 +286,16 @@ fn baseline_walks_sixty_four_episodes() -> Result<()> {
     cfg.task.commands.heading_stiffness = 0.0;
     walk_model(&RobotModel::new(cfg), 64, 20.0)?;
     Ok(())
+}
+
+#[test]
+#[ignore = "the full 64-episode bar, run in --release"]
+fn baseline_walks_sixty_four_episodes() -> Result<()> {
+    full_bar(EngineKind::Rapier)
+}
+
+#[test]
+#[ignore = "the full 64-episode bar, run in --release"]
+fn baseline_walks_sixty_four_episodes_on_the_tree_engine() -> Result<()> {
+    full_bar(EngineKind::Tree)
 }

@@ -133,6 +133,15 @@ impl TreeStepper {
         Ok(())
     }
 
+    /// Add `dv` to the velocity, unchecked: a non-finite or runaway result is left for the
+    /// next step's state check (tests corrupt the state on purpose with it).
+    #[doc(hidden)]
+    pub fn add_velocity_unchecked(&mut self, dv: &GenVec) {
+        for (v, d) in self.v.iter_mut().zip(dv) {
+            *v += d;
+        }
+    }
+
     /// The tree.
     pub fn model(&self) -> &TreeModel {
         &self.model

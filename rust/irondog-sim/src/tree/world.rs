@@ -269,14 +269,10 @@ impl Physics for TreeWorld {
     }
 
     fn add_trunk_velocity(&mut self, dv: [f64; 3]) {
-        let q = *self.stepper.q();
-        let mut v = *self.stepper.v();
-        let d = trunk_rotation(&q).transpose() * Vec3::new(dv[0], dv[1], dv[2]);
-        for k in 0..3 {
-            v[k] += d[k];
-        }
-        // The state is finite or the next step reports it: corrupting it is this call's job.
-        let _ = self.stepper.set_state(&q, &v);
+        let d = trunk_rotation(self.stepper.q()).transpose() * Vec3::new(dv[0], dv[1], dv[2]);
+        let mut add = [0.0; NV];
+        add[..3].copy_from_slice(d.as_slice());
+        self.stepper.add_velocity_unchecked(&add);
     }
 
     fn foot_contacts(&self) -> [bool; 4] {

@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use irondog_core::RobotModel;
-use irondog_sim::{Result, RobotWorld, WorldParams};
+use irondog_sim::{Physics, Result, World, WorldParams};
 
 /// What a standing run measured.
 #[derive(Debug, Clone, Copy)]
@@ -25,14 +25,14 @@ pub struct Standing {
 
 /// Build the robot in the Table 5 pose with the feet touching, hold the initial servo targets
 /// for `settle` s (the servos catch the weight: a landing transient of a few mm), then measure
-/// `seconds` of standing.
+/// `seconds` of standing, on the engine `params.engine` chooses.
 pub fn stand(
     model: &RobotModel,
     params: WorldParams,
     settle: f64,
     seconds: f64,
 ) -> Result<Standing> {
-    let mut w = RobotWorld::new(model, params)?;
+    let mut w = World::new(model, params)?;
     let targets = w.servo_angles();
     let n_settle = (settle / w.params().control_dt).round() as usize;
     for _ in 0..n_settle {
