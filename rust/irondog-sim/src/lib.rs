@@ -3,6 +3,7 @@
 //! in parallel ([`batch`]), and the crate's error type ([`error`]).
 #![warn(missing_docs)]
 
+pub mod actuation;
 pub mod batch;
 pub mod env;
 pub mod error;

@@ -21,16 +21,13 @@
 //! Because a depends on q (through r(k)), Lagrange's equations add a velocity-product force.
 //! With T = ½·J·(aᵀq̇)², d/dt ∂T/∂q̇ − ∂T/∂q = J·a·s̈ + J·ṡ·(ȧ − ∂(aᵀq̇)/∂q), and both ȧ and
 //! ∂(aᵀq̇)/∂q are (0, (1/r)'·k̇) on (femur, knee), so they cancel: the rotor's generalized force is
-//! J·a·s̈ = J·a·aᵀ·q̈ + J·a·(1/r)'·k̇². The bias (1/r)'(k) is a central difference of 1/r
-//! (step [`RATIO_STEP`], error ~1e-10 relative). Outside the six-bar's knee range the ratio is
-//! that at the nearest end (as `RobotWorld` reads it) and (1/r)' is 0.
+//! J·a·s̈ = J·a·aᵀ·q̈ + J·a·(1/r)'·k̇². The ratio and (1/r)'(k) come from the model's tabulated
+//! six-bar ([`crate::actuation::KneeMap`]): (1/r)' is the exact derivative of the 1/r
+//! interpolant. Outside the six-bar's knee range the ratio is that at the nearest end (as
+//! `RobotWorld` reads it) and (1/r)' is 0.
 
 use super::model::{BASE_DOFS, NJ, NQ, NV, TreeModel};
 use crate::error::{Error, Result};
-use irondog_core::sixbar::SixBar;
-
-/// The knee step (rad) of the central difference of 1/r.
-pub const RATIO_STEP: f64 = 1.0e-5;
 
 /// The armature's joint-space terms at one (q, v).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -45,31 +42,6 @@ pub struct ArmatureTerms {
     pub ratio: [f64; 4],
 }
 
-/// The transmission ratio r(k) = ∂knee/∂servo at knee angle `knee`, clamped into the
-/// six-bar's knee range.
-pub fn knee_ratio(sixbar: &SixBar, knee: f64) -> Result<f64> {
-    let [lo, hi] = sixbar.knee_range();
-    let k = knee.clamp(lo, hi);
-    let servo = sixbar.servo_from_knee(0.0, k).map_err(unstable)?;
-    sixbar.transmission_ratio(0.0, servo).map_err(unstable)
-}
-
-fn unstable(e: irondog_core::Error) -> Error {
-    Error::Unstable {
-        message: e.to_string(),
-    }
-}
-
-/// d(1/r)/dk at `knee` by a central difference, one-sided at the range ends, 0 outside.
-fn inverse_ratio_slope(sixbar: &SixBar, knee: f64) -> Result<f64> {
-    let [lo, hi] = sixbar.knee_range();
-    if !(lo..=hi).contains(&knee) {
-        return Ok(0.0);
-    }
-    let (a, b) = ((knee - RATIO_STEP).max(lo), (knee + RATIO_STEP).min(hi));
-    Ok((1.0 / knee_ratio(sixbar, b)? - 1.0 / knee_ratio(sixbar, a)?) / (b - a))
-}
-
 impl ArmatureTerms {
     /// No armature.
     pub const NONE: ArmatureTerms = ArmatureTerms {
@@ -80,7 +52,7 @@ impl ArmatureTerms {
     };
 
     /// The terms of `model`'s armature at (q, v); [`ArmatureTerms::NONE`] if it has none. An
-    /// error only if the six-bar cannot be evaluated (a non-finite knee).
+    /// `Unstable` error if a knee angle is not finite.
     pub fn new(model: &TreeModel, q: &[f64; NQ], v: &[f64; NV]) -> Result<ArmatureTerms> {
         let Some(j) = model.armature else {
             return Ok(ArmatureTerms::NONE);
@@ -95,8 +67,14 @@ impl ArmatureTerms {
                     message: format!("joint {} angle is {k}", i + 2),
                 });
             }
-            let r = knee_ratio(&model.sixbar, k)?;
-            let slope = inverse_ratio_slope(&model.sixbar, k)?;
+            let [lo, hi] = model.knee_map.knee_range();
+            let p = model.knee_map.eval(k.clamp(lo, hi));
+            let r = p.ratio();
+            let slope = if (lo..=hi).contains(&k) {
+                p.inv_ratio_slope
+            } else {
+                0.0
+            };
             let kd = v[BASE_DOFS + i + 2];
             t.ratio[leg] = r;
             t.diag[i] = j;

@@ -34,6 +34,7 @@ use irondog_core::robot::RobotModel;
 use irondog_core::sixbar::SixBar;
 
 use super::spatial::{Mat3, RigidInertia, Vec3};
+use crate::actuation::KneeMap;
 use crate::error::{Error, Result};
 use crate::world::WorldParams;
 
@@ -141,8 +142,11 @@ pub struct TreeModel {
     pub gravity: Vec3,
     /// Servo rotor inertia J (kg·m²), if any (see [`crate::tree::armature`]).
     pub armature: Option<f64>,
-    /// The six-bar (for the tibia servo's ratio).
+    /// The six-bar (its closed forms: the range errors).
     pub sixbar: SixBar,
+    /// The six-bar tabulated over the knee range, for the tibia servo's angle, ratio and the
+    /// slope of 1/r in a step.
+    pub knee_map: KneeMap,
     /// Total mass (kg).
     pub total_mass: f64,
 }
@@ -167,6 +171,7 @@ impl TreeModel {
         params.validate()?;
         let c = &model.config;
         let sixbar = SixBar::new(c)?;
+        let knee_map = KneeMap::new(&sixbar)?;
         let mut parent = [0usize; NB];
         let mut joint_origin = [Vec3::zeros(); NJ];
         let mut joint_axis = [Vec3::zeros(); NJ];
@@ -236,6 +241,7 @@ impl TreeModel {
             gravity: Vec3::from(params.gravity),
             armature: params.armature,
             sixbar,
+            knee_map,
             total_mass,
         })
     }

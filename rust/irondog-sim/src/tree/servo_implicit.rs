@@ -7,8 +7,9 @@
 //! Servo `i` (`JOINT_NAMES` order) has a shaft angle θ and a Jacobian aᵢ with θ̇ = aᵢᵀ·v: the
 //! unit vector of its joint for a coxa or femur servo, and for the tibia servo
 //! a = (−side, 1/r) on (femur, knee), r = ∂knee/∂servo, θ = `SixBar::servo_from_knee(side·q_femur,
-//! knee)` ([`crate::tree::armature`], `RobotWorld::read_servos`). A shaft torque τ is the
-//! generalized force a·τ (τ_femur −= side·τ, τ_knee += τ/r).
+//! knee)` ([`crate::tree::armature`], `RobotWorld::read_servos`), both read from the model's
+//! tabulated six-bar ([`crate::actuation::KneeMap`], within 1e-12 of the closed forms). A shaft
+//! torque τ is the generalized force a·τ (τ_femur −= side·τ, τ_knee += τ/r).
 //!
 //! # Explicit law
 //! τ = clamp(kp·e − kd·θ̇, bounds(θ̇)) at the start-of-step state, e = θ* − θ shrunk by the
@@ -60,22 +61,17 @@ pub struct ServoState {
     pub ratio: [f64; 4],
 }
 
-fn unstable(e: irondog_core::Error) -> Error {
-    Error::Unstable {
-        message: e.to_string(),
-    }
-}
-
 /// The servo state at (q, v). `ratio` gives each leg's r if known (the armature terms carry
-/// it); otherwise it is evaluated here. The knee is clamped into the six-bar's range, as
-/// `RobotWorld` reads it. An `Unstable` error if a leg angle is not finite.
+/// it); otherwise it is read from the model's knee map with the servo angle. The knee is
+/// clamped into the six-bar's range, as `RobotWorld` reads it. An `Unstable` error if a leg
+/// angle is not finite.
 pub fn servo_state(
     model: &TreeModel,
     q: &[f64; NQ],
     v: &GenVec,
     ratio: Option<&[f64; 4]>,
 ) -> Result<ServoState> {
-    let [lo, hi] = model.sixbar.knee_range();
+    let [lo, hi] = model.knee_map.knee_range();
     let mut out = ServoState {
         angle: [0.0; NJ],
         speed: [0.0; NJ],
@@ -90,17 +86,11 @@ pub fn servo_state(
                 message: format!("leg {leg}'s femur or knee angle is not finite ({qf}, {k})"),
             });
         }
-        let f = s * qf;
-        let servo = model
-            .sixbar
-            .servo_from_knee(f, k.clamp(lo, hi))
-            .map_err(unstable)?;
+        let p = model.knee_map.eval(k.clamp(lo, hi));
+        let servo = p.sigma - s * qf;
         let r = match ratio {
             Some(r) => r[leg],
-            None => model
-                .sixbar
-                .transmission_ratio(f, servo)
-                .map_err(unstable)?,
+            None => p.ratio(),
         };
         let w = &v[BASE_DOFS + i..BASE_DOFS + i + 3];
         out.angle[i] = q[7 + i];
@@ -115,17 +105,27 @@ pub fn servo_state(
 }
 
 /// The servo targets (rad) that hold the joint angles `joints` (`JOINT_NAMES` order): the
-/// coxa and femur angles themselves, and the tibia servo's angle for each knee.
+/// coxa and femur angles themselves, and the tibia servo's angle for each knee, from the same
+/// knee map as the readings. A knee outside the six-bar's range (its 1e-9 rad slack included)
+/// or a non-finite angle is the six-bar's range error.
 pub fn targets_for_joints(model: &TreeModel, joints: &[f64; NJ]) -> Result<[f64; NJ]> {
+    let [lo, hi] = model.knee_map.knee_range();
     let mut t = *joints;
     for leg in 0..4 {
         let i = 3 * leg;
-        t[i + 2] = model
-            .sixbar
-            .servo_from_knee(model.side[leg] * joints[i + 1], joints[i + 2])?;
+        let (f, k) = (model.side[leg] * joints[i + 1], joints[i + 2]);
+        t[i + 2] = if f.is_finite() && (lo - KNEE_SLACK..=hi + KNEE_SLACK).contains(&k) {
+            model.knee_map.servo_from_knee(f, k)
+        } else {
+            // Outside the range: the six-bar's own error, which names the knee and the range.
+            model.sixbar.servo_from_knee(f, k)?
+        };
     }
     Ok(t)
 }
+
+/// The slack (rad) `SixBar::servo_from_knee` allows beyond the knee range.
+const KNEE_SLACK: f64 = 1e-9;
 
 /// The twelve servos of the tree: their law and latency line ([`ServoBank`]), the
 /// integration, and the terms of the last step.
