@@ -21,13 +21,19 @@ from irondog.balance import (
     balance_config,
     register,
 )
-from irondog.envs import TrotEnv
+from irondog.envs import TrotEnv, config_kwargs
 from irondog.scenarios import NAMES, run
 from irondog.scenarios.__main__ import main
 
+ENGINES = pytest.mark.parametrize("physics", ["rapier", "tree"])
+"""The scenarios whose ground both engines have run on each (balance needs the tilt platform,
+which only rapier has so far)."""
 
-def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path) -> None:
-    res = run("body_pose", quick=True, plot=tmp_path / "bp.png")
+
+@ENGINES
+def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path, physics: str) -> None:
+    res = run("body_pose", quick=True, plot=tmp_path / "bp.png", physics=physics)
+    assert res.physics == physics
     assert [r["pose"] for r in res.rows] == ["+x", "+pitch", "+yaw"]
     for r in res.rows:
         assert r["position error (mm)"] <= 5.0, r
@@ -39,8 +45,10 @@ def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path) -> Non
     assert (tmp_path / "bp.png").stat().st_size > 0
 
 
-def test_gaits_quick_creep_and_pace_walk() -> None:
-    res = run("gaits", quick=True)
+@ENGINES
+def test_gaits_quick_creep_and_pace_walk(physics: str) -> None:
+    res = run("gaits", quick=True, physics=physics)
+    assert res.physics == physics
     labels = [r["case"] for r in res.rows]
     assert labels == ["creep (shipped)", "pace (shipped, period 0.35 s)"]
     for r in res.rows:
@@ -52,6 +60,7 @@ def test_gaits_quick_creep_and_pace_walk() -> None:
 
 def test_balance_quick_the_pid_levels_the_trunk() -> None:
     res = run("balance", quick=True)
+    assert res.physics == config_kwargs(irondog.make_robot())["physics"]
     free, joint, foot = res.rows
     # Without a controller the trunk follows the ±15° platform.
     assert free["tilt max (deg)"] > 12.0
@@ -62,8 +71,10 @@ def test_balance_quick_the_pid_levels_the_trunk() -> None:
     assert res.passed
 
 
-def test_payload_quick() -> None:
-    res = run("payload", quick=True)
+@ENGINES
+def test_payload_quick(physics: str) -> None:
+    res = run("payload", quick=True, physics=physics)
+    assert res.physics == physics
     loads = [r["payload (kg)"] for r in res.rows]
     assert loads == [0.0, 2.0, 7.5]
     empty, _, full = res.rows
@@ -86,7 +97,18 @@ def test_cli_prints_the_table_and_writes_json_and_plot(
     data = json.loads(out.read_text(encoding="utf-8"))
     assert data["name"] == "payload" and data["quick"] and data["passed"]
     assert len(data["rows"]) == 3 and data["plot"] == str(fig)
+    assert data["physics"] == config_kwargs(irondog.make_robot())["physics"]
     assert fig.stat().st_size > 0
+
+
+def test_cli_physics_selects_the_engine(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out, fig = tmp_path / "r.json", tmp_path / "p.png"
+    code = main(["gaits", "--quick", "--physics", "tree", "--json", str(out), "--plot", str(fig)])
+    assert code == 0
+    assert "- physics: tree" in capsys.readouterr().out
+    assert json.loads(out.read_text(encoding="utf-8"))["physics"] == "tree"
+    with pytest.raises(SystemExit):
+        main(["gaits", "--quick", "--physics", "ode"])
 
 
 def test_run_rejects_bad_arguments() -> None:
@@ -95,6 +117,8 @@ def test_run_rejects_bad_arguments() -> None:
         run("gallop")
     with pytest.raises(irondog.ArgumentError, match="seed"):
         run("payload", quick=True, seed=-1)
+    with pytest.raises(irondog.ArgumentError, match=r"physics: expected None or one of .*'ode'"):
+        run("payload", quick=True, physics="ode")
 
 
 def test_stand_pattern_holds_the_neutral_feet() -> None:
@@ -127,6 +151,21 @@ def test_balance_env_registers_with_the_balance_defaults() -> None:
     obs, _ = vec.reset(seed=1)
     assert obs.shape == (3, irondog._native.OBS_SIZE)
     vec.close()
+
+
+def test_balance_envs_take_the_physics_engine() -> None:
+    register()
+    env = gym.make(ENV_ID, terrain="flat", physics="tree")
+    base = env.unwrapped
+    assert isinstance(base, BalanceEnv)
+    assert base.physics == "tree" and config_kwargs(base.robot)["physics"] == "tree"
+    env.reset(seed=0)
+    base.close()
+    vec = BalanceVectorEnv(2, terrain="flat", num_threads=1, physics="tree")
+    assert vec.physics == "tree" and config_kwargs(vec.robot)["physics"] == "tree"
+    vec.close()
+    with pytest.raises(irondog.ArgumentError, match="physics"):
+        BalanceVectorEnv(2, terrain="flat", physics="ode")
 
 
 def test_balance_config_merges_dicts_and_files(tmp_path: Path) -> None:

@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode
 import irondog
 from irondog import gait, kinematics
 from irondog._native import BatchSim, Robot
-from irondog.envs import OBS_SIZE, TrotEnv, TrotVectorEnv
+from irondog.envs import OBS_SIZE, TrotEnv, TrotVectorEnv, env_robot
 from irondog.errors import ArgumentError, UnreachableError
 from irondog.robot import ConfigArg
 
@@ -101,6 +101,7 @@ class BalanceEnv(TrotEnv):
         render_mode: str | None = None,
         max_episode_steps: int | None = None,
         gait: str = "stand",
+        physics: str | None = None,
     ) -> None:
         merged = balance_config(config)
         super().__init__(
@@ -111,8 +112,9 @@ class BalanceEnv(TrotEnv):
             render_mode=render_mode,
             max_episode_steps=max_episode_steps,
             gait=gait,
+            physics=physics,
         )
-        self.robot: Robot = irondog.make_robot(merged)
+        self.robot: Robot = env_robot(merged, physics=physics)
 
 
 class BalanceVectorEnv(TrotVectorEnv):
@@ -130,6 +132,7 @@ class BalanceVectorEnv(TrotVectorEnv):
         max_episode_steps: int | None = None,
         gait: str = "stand",
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        physics: str | None = None,
     ) -> None:
         merged = balance_config(config)
         super().__init__(
@@ -142,8 +145,9 @@ class BalanceVectorEnv(TrotVectorEnv):
             max_episode_steps=max_episode_steps,
             gait=gait,
             autoreset_mode=autoreset_mode,
+            physics=physics,
         )
-        self.robot: Robot = irondog.make_robot(merged)
+        self.robot: Robot = env_robot(merged, physics=physics)
 
 
 def register() -> None:

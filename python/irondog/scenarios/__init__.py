@@ -2,10 +2,13 @@
 IMU self-balancing on the tilt platform (Figs. 19–20), creep and pace walking, and a trunk
 payload sweep.
 
-Each scenario module has ``run(quick, plot, seed) -> ScenarioResult``; :func:`run` dispatches by
-name and ``python -m irondog.scenarios NAME`` is the command line (``--help``). This package owns
-the result type, its table and JSON forms, and the helpers the scenarios share (the ``joint``
-action of a joint target, roll/pitch/yaw of a quaternion, the matplotlib Agg figure).
+Each scenario module has ``run(quick, plot, seed, physics) -> ScenarioResult``; :func:`run`
+dispatches by name and ``python -m irondog.scenarios NAME`` is the command line (``--help``).
+``physics`` is the engine (``"tree"`` or ``"rapier"``, the config key ``physics.engine``; None
+keeps the config's), and the result records the engine that ran. This package owns the result
+type, its table and JSON forms, and the helpers the scenarios share (the robot of a scenario's
+overrides and engine, the ``joint`` action of a joint target, roll/pitch/yaw of a quaternion,
+the matplotlib Agg figure).
 """
 
 from __future__ import annotations
@@ -21,6 +24,7 @@ import numpy as np
 import numpy.typing as npt
 
 from irondog._native import Robot
+from irondog.envs import PHYSICS_ENGINES, env_robot
 from irondog.errors import ArgumentError
 
 FloatArray = npt.NDArray[np.float64]
@@ -32,7 +36,8 @@ NAMES: tuple[str, ...] = ("body_pose", "balance", "gaits", "payload")
 @dataclass
 class ScenarioResult:
     """What a scenario measured: one row per case (``columns`` give the order and the units),
-    a summary, whether the pass criteria held, and where the plot went."""
+    a summary, whether the pass criteria held, the physics engine it ran on and where the plot
+    went."""
 
     name: str
     title: str
@@ -42,6 +47,7 @@ class ScenarioResult:
     criteria: str = ""
     passed: bool = True
     quick: bool = False
+    physics: str = ""
     plot: str | None = None
 
     def table(self) -> str:
@@ -64,6 +70,7 @@ class ScenarioResult:
     def report(self) -> str:
         """The printed report: title, table, summary lines and the verdict."""
         lines = [f"## {self.title}" + (" (quick)" if self.quick else ""), "", self.table(), ""]
+        lines.append(f"- physics: {self.physics}")
         lines += [f"- {k}: {v}" for k, v in self.summary.items()]
         if self.criteria:
             lines.append(f"- criteria: {self.criteria}")
@@ -78,6 +85,7 @@ class ScenarioResult:
             "name": self.name,
             "title": self.title,
             "quick": self.quick,
+            "physics": self.physics,
             "passed": self.passed,
             "criteria": self.criteria,
             "columns": self.columns,
@@ -98,20 +106,35 @@ def _plain(v: Any) -> Any:
 
 
 def run(
-    name: str, quick: bool = False, plot: str | Path | None = None, seed: int = 0
+    name: str,
+    quick: bool = False,
+    plot: str | Path | None = None,
+    seed: int = 0,
+    physics: str | None = None,
 ) -> ScenarioResult:
     """Run scenario ``name`` (one of :data:`NAMES`); ``quick`` runs a shorter version (fewer
     cases or seeds, shorter episodes) with the same criteria; ``plot`` is the figure's path
-    (None: no figure); ``seed`` seeds the episodes."""
+    (None: no figure); ``seed`` seeds the episodes; ``physics`` is the engine (one of
+    ``irondog.envs.PHYSICS_ENGINES``; None: the config's ``physics.engine``)."""
     if name not in NAMES:
         raise ArgumentError(f"name: expected one of {list(NAMES)}, got {name!r}")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise ArgumentError(f"seed: expected an integer in [0, 2**32), got {seed!r}")
+    if physics is not None and physics not in PHYSICS_ENGINES:
+        raise ArgumentError(
+            f"physics: expected None or one of {list(PHYSICS_ENGINES)}, got {physics!r}"
+        )
     module = importlib.import_module(f"irondog.scenarios.{name}")
     result: ScenarioResult = module.run(
-        quick=bool(quick), plot=None if plot is None else Path(plot), seed=seed
+        quick=bool(quick), plot=None if plot is None else Path(plot), seed=seed, physics=physics
     )
     return result
+
+
+def scenario_robot(overrides: dict[str, Any] | None, physics: str | None) -> Robot:
+    """The robot of a scenario: the shipped config with ``overrides`` (dotted keys) and, when
+    ``physics`` is given, ``physics.engine`` set to it (``irondog.envs.env_robot``)."""
+    return env_robot(overrides or None, physics=physics)
 
 
 def joint_action(robot: Robot, q: npt.ArrayLike) -> npt.NDArray[np.float32]:
@@ -173,5 +196,6 @@ __all__ = [
     "roll_pitch_yaw",
     "run",
     "save_figure",
+    "scenario_robot",
     "smoothstep",
 ]

@@ -1,6 +1,6 @@
 """The command line of the scenarios: ``python -m irondog.scenarios NAME [--quick] [--json PATH]
-[--plot PATH] [--seed N]``; prints the measured table and writes the plot (default
-``out/scenarios/NAME.png``). Exits 1 when the scenario's criteria do not hold."""
+[--plot PATH] [--seed N] [--physics ENGINE]``; prints the measured table and writes the plot
+(default ``out/scenarios/NAME.png``). Exits 1 when the scenario's criteria do not hold."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from irondog.envs import PHYSICS_ENGINES
 from irondog.scenarios import NAMES, run
 
 
@@ -29,9 +30,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         help="the figure's path (default out/scenarios/NAME.png)",
     )
     p.add_argument("--seed", type=int, default=0, help="the episodes' seed (default 0)")
+    p.add_argument(
+        "--physics",
+        choices=PHYSICS_ENGINES,
+        default=None,
+        help="the physics engine (default: the config's physics.engine)",
+    )
     args = p.parse_args(argv)
     plot = args.plot if args.plot is not None else Path("out") / "scenarios" / f"{args.name}.png"
-    result = run(args.name, quick=args.quick, plot=plot, seed=args.seed)
+    result = run(args.name, quick=args.quick, plot=plot, seed=args.seed, physics=args.physics)
     print(result.report())
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)

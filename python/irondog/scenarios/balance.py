@@ -29,13 +29,15 @@ CASES: tuple[tuple[str, str, bool], ...] = (
 )
 
 
-def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
-    """Run the three cases: 4 seeded episodes of two platform periods, 16 s (quick: 2 of 8 s)."""
+def run(quick: bool, plot: Path | None, seed: int, physics: str | None = None) -> ScenarioResult:
+    """Run the three cases: 4 seeded episodes of two platform periods, 16 s (quick: 2 of 8 s),
+    on the engine ``physics`` (None: the config's)."""
     n, steps = (2, 400) if quick else (4, 800)
     rows: list[dict[str, Any]] = []
     traces: dict[str, dict[str, np.ndarray]] = {}
+    engine = ""
     for label, mode, controlled in CASES:
-        row, trace = _episodes(label, mode, controlled, n, steps, seed)
+        row, trace, engine = _episodes(label, mode, controlled, n, steps, seed, physics)
         rows.append(row)
         traces[label] = trace
     free = rows[0]
@@ -57,6 +59,7 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
         criteria="no falls; with the PID the RMS tilt is at most a third of the uncontrolled one",
         passed=passed,
         quick=quick,
+        physics=engine,
     )
     if plot is not None:
         result.plot = _plot(traces, plot)
@@ -64,9 +67,11 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
 
 
 def _episodes(
-    label: str, mode: str, controlled: bool, n: int, steps: int, seed: int
-) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    env = BalanceVectorEnv(n, action_mode=mode, num_threads=1, max_episode_steps=steps + 1)
+    label: str, mode: str, controlled: bool, n: int, steps: int, seed: int, physics: str | None
+) -> tuple[dict[str, Any], dict[str, np.ndarray], str]:
+    env = BalanceVectorEnv(
+        n, action_mode=mode, num_threads=1, max_episode_steps=steps + 1, physics=physics
+    )
     pid = BalancePID(env) if controlled else None
     obs, _ = env.reset(seed=seed)
     roll = np.zeros((steps, n))
@@ -101,7 +106,7 @@ def _episodes(
         "tilt max (deg)": float(tilt.max() * DEG),
         "pass": True,
     }
-    return row, {"roll": roll[:, 0], "pitch": pitch[:, 0], "slope": slope}
+    return row, {"roll": roll[:, 0], "pitch": pitch[:, 0], "slope": slope}, env.physics
 
 
 def _plot(traces: dict[str, dict[str, np.ndarray]], path: Path) -> str:

@@ -31,6 +31,7 @@ from irondog.scenarios import (
     joint_action,
     roll_pitch_yaw,
     save_figure,
+    scenario_robot,
     smoothstep,
 )
 
@@ -58,9 +59,10 @@ CREEP_WINDOW = 50
 POS_TOL, ANG_TOL, SLIP_TOL = 5e-3, 2.0 * DEG, 2e-3
 
 
-def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
-    """Run the scenarios (quick: +x, +pitch and +yaw only)."""
-    robot = irondog.make_robot()
+def run(quick: bool, plot: Path | None, seed: int, physics: str | None = None) -> ScenarioResult:
+    """Run the scenarios (quick: +x, +pitch and +yaw only) on the engine ``physics`` (None: the
+    config's)."""
+    robot = scenario_robot(None, physics)
     sim = _native.BatchSim(robot, 1, action_mode="joint", num_threads=1, joint_noise=0.0)
     sim.reset(seed)
     feet_table5 = kinematics.standing_feet(robot)
@@ -182,6 +184,7 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
         "over the whole case",
         passed=passed,
         quick=quick,
+        physics=sim.physics,
     )
     if plot is not None:
         result.plot = _plot(trace, plot)

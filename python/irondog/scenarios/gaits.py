@@ -23,9 +23,14 @@ from typing import Any
 
 import numpy as np
 
-import irondog
 from irondog import _native
-from irondog.scenarios import ScenarioResult, figure, roll_pitch_yaw, save_figure
+from irondog.scenarios import (
+    ScenarioResult,
+    figure,
+    roll_pitch_yaw,
+    save_figure,
+    scenario_robot,
+)
 
 PACE_REFERENCE: dict[str, Any] = {"gait.pace.period": 1.0}
 """The unjudged reference row: Fig. 12a's 0.5 s swing and stance."""
@@ -50,14 +55,16 @@ CASES: tuple[Case, ...] = (
 )
 
 
-def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
-    """Run the cases: 64 episodes of 20 s each (quick: 8 of 8 s, the judged cases only)."""
+def run(quick: bool, plot: Path | None, seed: int, physics: str | None = None) -> ScenarioResult:
+    """Run the cases: 64 episodes of 20 s each (quick: 8 of 8 s, the judged cases only) on the
+    engine ``physics`` (None: the config's)."""
     n, steps = (8, 400) if quick else (64, 1000)
     cases = [c for c in CASES if c.judged] if quick else list(CASES)
     rows: list[dict[str, Any]] = []
     traces: dict[str, np.ndarray] = {}
+    engine = ""
     for case in cases:
-        row, xs = _episodes(case, n, steps, seed, threads=1 if quick else 0)
+        row, xs, engine = _episodes(case, n, steps, seed, 1 if quick else 0, physics)
         rows.append(row)
         traces[case.label] = xs
     passed = all(r["pass"] for r, c in zip(rows, cases, strict=True) if c.judged)
@@ -75,6 +82,7 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
         "episode's >= 0.25 x the command",
         passed=passed,
         quick=quick,
+        physics=engine,
     )
     if plot is not None:
         result.plot = _plot(traces, plot)
@@ -82,14 +90,14 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
 
 
 def _episodes(
-    case: Case, n: int, steps: int, seed: int, threads: int
-) -> tuple[dict[str, Any], np.ndarray]:
+    case: Case, n: int, steps: int, seed: int, threads: int, physics: str | None
+) -> tuple[dict[str, Any], np.ndarray, str]:
     overrides = {
         "task.commands.vx": [case.vx, case.vx],
         "task.max_episode_steps": steps,
         **dict(case.overrides),
     }
-    robot = irondog.make_robot(overrides)
+    robot = scenario_robot(overrides, physics)
     sim = _native.BatchSim(robot, n, gait=case.gait, num_threads=threads)
     sim.reset(seed)
     p0 = sim.trunk_poses()[:, :3].astype(np.float64)
@@ -140,7 +148,7 @@ def _episodes(
         "judged": case.judged,
         "pass": ok,
     }
-    return row, xs
+    return row, xs, sim.physics
 
 
 def _plot(traces: dict[str, np.ndarray], path: Path) -> str:

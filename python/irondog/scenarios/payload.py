@@ -27,7 +27,7 @@ import numpy as np
 
 import irondog
 from irondog import _native
-from irondog.scenarios import ScenarioResult, figure, save_figure
+from irondog.scenarios import ScenarioResult, figure, save_figure, scenario_robot
 
 LOADS: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 7.5)
 QUICK_LOADS: tuple[float, ...] = (0.0, 2.0, 7.5)
@@ -40,9 +40,13 @@ def _stall(robot: _native.Robot) -> float:
     return float(tomllib.loads(robot.config_toml())["servo"]["stall_torque"])
 
 
-def _batch(payload: float, gait: str, n: int, steps: int, seed: int) -> dict[str, Any]:
+def _batch(
+    payload: float, gait: str, n: int, steps: int, seed: int, physics: str | None
+) -> dict[str, Any]:
     base = float(tomllib.loads(irondog.make_robot().config_toml())["trunk"]["mass"])
-    robot = irondog.make_robot({"trunk.mass": base + payload, "task.max_episode_steps": steps})
+    robot = scenario_robot(
+        {"trunk.mass": base + payload, "task.max_episode_steps": steps}, physics
+    )
     stall = _stall(robot)
     sim = _native.BatchSim(robot, n, gait=gait, num_threads=1)
     sim.reset(seed)
@@ -74,23 +78,25 @@ def _batch(payload: float, gait: str, n: int, steps: int, seed: int) -> dict[str
         "peak": peak if samples else float("nan"),
         "at_stall": 100.0 * at_stall / samples if samples else float("nan"),
         "mass": robot.total_mass(),
+        "physics": sim.physics,
     }
 
 
-def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
-    """Sweep the loads with 4 seeded episodes each (quick: 0, 2 and 7.5 kg, 2 episodes)."""
+def run(quick: bool, plot: Path | None, seed: int, physics: str | None = None) -> ScenarioResult:
+    """Sweep the loads with 4 seeded episodes each (quick: 0, 2 and 7.5 kg, 2 episodes) on the
+    engine ``physics`` (None: the config's)."""
     loads, n = (QUICK_LOADS, 2) if quick else (LOADS, 4)
     stand_steps, trot_steps = 150, 250
     rows: list[dict[str, Any]] = []
     ref_height = None
     for load in loads:
-        st = _batch(load, "stand", n, stand_steps, seed)
-        tr = _batch(load, "trot", n, trot_steps, seed)
+        st = _batch(load, "stand", n, stand_steps, seed, physics)
+        tr = _batch(load, "trot", n, trot_steps, seed, physics)
         if ref_height is None:
             ref_height = (
                 st["height"]
                 if load == 0.0
-                else _batch(0.0, "stand", n, stand_steps, seed)["height"]
+                else _batch(0.0, "stand", n, stand_steps, seed, physics)["height"]
             )
         stands = st["falls"] == 0 and st["height"] >= ref_height - MAX_SAG
         trots = tr["falls"] == 0 and tr["speed_min"] >= MIN_SPEED
@@ -128,6 +134,7 @@ def run(quick: bool, plot: Path | None, seed: int) -> ScenarioResult:
         "stands and trots",
         passed=bool(rows[0]["stands"] and rows[0]["trots"]),
         quick=quick,
+        physics=st["physics"],
     )
     if plot is not None:
         result.plot = _plot(rows, plot)
