@@ -2,18 +2,21 @@
 randomization and rough terrain, sampling the process's resident memory to catch leaks.
 
     python scripts/soak.py --json out/soak.json            # 2M env steps, N = 64, 1 thread
+    python scripts/soak.py --physics tree --terrain slope  # the tree engine on the 5° slope
 
 It steps the vector API, ``gymnasium.make_vec("irondog/Trot-v0", num_envs=N,
 vectorization_mode="vector_entry_point")`` (random actions uniform in [−1, 1] in the
 ``residual_foot`` mode), whose auto-reset resets every finished env (fallen, truncated or
-unstable) in the same step. The config turns
-every randomization item on (:data:`SOAK_CONFIG`); the terrain is ``rough`` (a new seeded
-heightfield at every reset). The resident set size (psutil) is sampled after a warm-up and then
-every ``--sample-every`` env steps; the slope of RSS against env steps (least squares, MB per
-million env steps) is printed for all samples and for the samples after the first (which
-excludes allocator growth during the first episodes).
+unstable) in the same step. The config turns every randomization item on (:data:`SOAK_CONFIG`);
+the terrain is ``--terrain`` (default ``rough``: a new seeded heightfield at every reset) and the
+engine ``--physics`` (``tree`` or ``rapier``; default: the config's ``physics.engine``). The
+resident set size (psutil) is sampled after a warm-up and then every ``--sample-every`` env
+steps; the slope of RSS against env steps (least squares, MB per million env steps) is printed
+for all samples and for the samples after the first (which excludes allocator growth during the
+first episodes).
 
-JSON keys: ``steps``, ``num_envs``, ``num_threads``, ``terrain``, ``config`` (the overrides),
+JSON keys: ``steps``, ``num_envs``, ``num_threads``, ``terrain``, ``physics`` (the engine that
+ran), ``config`` (the overrides),
 ``wall_s``, ``env_steps_per_s``, ``episodes`` (finished episodes, each auto-reset),
 ``sim_unstable`` (episodes that ended unstable), ``samples`` (list of ``{"steps", "rss_mb"}``),
 ``rss_start_mb``, ``rss_end_mb``, ``slope_mb_per_million_steps``,
@@ -33,6 +36,7 @@ import numpy as np
 import psutil
 
 import irondog  # noqa: F401  (registers irondog/Trot-v0)
+from irondog.envs import PHYSICS_ENGINES, TERRAINS
 
 #: Every randomization item on (friction range, link masses, payload, servo strength, latency
 #: range, pushes); otherwise the shipped config.
@@ -46,6 +50,7 @@ SOAK_CONFIG: dict[str, Any] = {
 }
 
 TERRAIN = "rough"
+"""The default terrain."""
 
 
 def rss_mb() -> float:
@@ -64,9 +69,16 @@ def slope(steps: list[int], rss: list[float]) -> float | None:
 
 
 def soak(
-    steps: int, num_envs: int, num_threads: int, sample_every: int, seed: int
+    steps: int,
+    num_envs: int,
+    num_threads: int,
+    sample_every: int,
+    seed: int,
+    terrain: str = TERRAIN,
+    physics: str | None = None,
 ) -> dict[str, Any]:
-    """Run the soak and return the results (the JSON document of the module doc)."""
+    """Run the soak on ``terrain`` with the engine ``physics`` (None: the config's) and return
+    the results (the JSON document of the module doc)."""
     for name, value, low in (
         ("steps", steps, 1),
         ("num_envs", num_envs, 1),
@@ -79,10 +91,12 @@ def soak(
         "irondog/Trot-v0",
         num_envs=num_envs,
         vectorization_mode="vector_entry_point",
-        terrain=TERRAIN,
+        terrain=terrain,
         config=SOAK_CONFIG,
         num_threads=num_threads,
+        physics=physics,
     )
+    engine = str(env.unwrapped.physics)
     rng = np.random.default_rng(seed)
     env.reset(seed=seed)
     episodes = 0
@@ -126,7 +140,8 @@ def soak(
         "steps": done_steps,
         "num_envs": num_envs,
         "num_threads": num_threads,
-        "terrain": TERRAIN,
+        "terrain": terrain,
+        "physics": engine,
         "config": SOAK_CONFIG,
         "wall_s": wall,
         "env_steps_per_s": done_steps / wall,
@@ -152,14 +167,32 @@ def main(argv: list[str] | None = None) -> int:
         "--sample-every", type=int, default=100_000, help="env steps between RSS samples"
     )
     parser.add_argument("--seed", type=int, default=0, help="base seed (env i: seed + i)")
+    parser.add_argument(
+        "--terrain", choices=TERRAINS, default=TERRAIN, help=f"the terrain (default {TERRAIN})"
+    )
+    parser.add_argument(
+        "--physics",
+        choices=PHYSICS_ENGINES,
+        default=None,
+        help="the physics engine (default: the config's physics.engine)",
+    )
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the results as JSON")
     args = parser.parse_args(argv)
-    out = soak(args.steps, args.num_envs, args.num_threads, args.sample_every, args.seed)
+    out = soak(
+        args.steps,
+        args.num_envs,
+        args.num_threads,
+        args.sample_every,
+        args.seed,
+        args.terrain,
+        args.physics,
+    )
 
     def fmt(v: float | None) -> str:
         return "n/a" if v is None else f"{v:+.3f}"
 
     print(
+        f"{out['physics']} engine, {out['terrain']} terrain: "
         f"{out['steps']} env steps in {out['wall_s']:.1f} s ({out['env_steps_per_s']:.0f}/s), "
         f"{out['episodes']} episodes ended, {out['sim_unstable']} of them unstable; "
         f"RSS {out['rss_start_mb']:.1f} -> {out['rss_end_mb']:.1f} MB; slope "

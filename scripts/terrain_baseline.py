@@ -3,6 +3,7 @@ the default command, through the native vector env.
 
     python scripts/terrain_baseline.py --json out/terrain_baseline.json   # 16 x 20 s per terrain
     python scripts/terrain_baseline.py --env-id irondog/Balance-v0 --terrain tilt
+    python scripts/terrain_baseline.py --physics tree --terrain flat slope
 
 With ``--env-id irondog/Balance-v0`` the zero action is that task's baseline instead: the
 ``stand`` pattern at a zero command.
@@ -16,7 +17,8 @@ without ``sim_unstable``. Figures per terrain: ``falls``, ``sim_unstable``, ``su
 the time limit), ``mean_forward_speed`` (world-x trunk velocity averaged over every env's alive
 steps, m/s; on the slope, x is uphill), ``mean_distance`` (world-x displacement at the end, m),
 ``mean_time_s`` (episode length), ``max_abs_roll_deg`` and ``max_abs_pitch_deg`` (trunk, over
-all episodes), and the command the episodes ran with.
+all episodes), the command the episodes ran with, and ``physics``, the engine that ran them
+(``--physics tree|rapier``; default: the config's ``physics.engine``).
 """
 
 from __future__ import annotations
@@ -31,7 +33,7 @@ import numpy as np
 import numpy.typing as npt
 
 import irondog  # noqa: F401  (registers irondog/Trot-v0)
-from irondog.envs import TERRAINS, TrotVectorEnv
+from irondog.envs import PHYSICS_ENGINES, TERRAINS, TrotVectorEnv
 
 
 def _row(info: dict[str, Any], key: str, done: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
@@ -47,16 +49,22 @@ def _row(info: dict[str, Any], key: str, done: npt.NDArray[np.bool_]) -> npt.NDA
 
 
 def run_terrain(
-    terrain: str, episodes: int, seed: int, num_threads: int, env_id: str = "irondog/Trot-v0"
+    terrain: str,
+    episodes: int,
+    seed: int,
+    num_threads: int,
+    env_id: str = "irondog/Trot-v0",
+    physics: str | None = None,
 ) -> dict[str, Any]:
-    """Run ``episodes`` seeded zero-action episodes of ``env_id`` on ``terrain`` and return its
-    figures (the keys of the module doc)."""
+    """Run ``episodes`` seeded zero-action episodes of ``env_id`` on ``terrain`` with the engine
+    ``physics`` (None: the config's) and return its figures (the keys of the module doc)."""
     env = gymnasium.make_vec(
         env_id,
         num_envs=episodes,
         vectorization_mode="vector_entry_point",
         terrain=terrain,
         num_threads=num_threads,
+        physics=physics,
     )
     try:
         env.reset(seed=seed)
@@ -74,6 +82,7 @@ def run_terrain(
         roll = np.zeros(episodes, dtype=np.float64)
         pitch = np.zeros(episodes, dtype=np.float64)
         dt = native.dt
+        engine = native.physics
         while alive.any():
             _, _, terminated, truncated, info = env.step(actions)
             done = np.asarray(terminated, dtype=bool) | np.asarray(truncated, dtype=bool)
@@ -96,6 +105,7 @@ def run_terrain(
         env.close()
     return {
         "env_id": env_id,
+        "physics": engine,
         "terrain": terrain,
         "episodes": episodes,
         "falls": int(fell.sum()),
@@ -127,14 +137,21 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     ap.add_argument("--episodes", type=int, default=16, help="episodes (envs) per terrain")
     ap.add_argument("--seed", type=int, default=0, help="env i is seeded with seed + i")
     ap.add_argument("--num-threads", type=int, default=0, help="0: all cores")
+    ap.add_argument(
+        "--physics",
+        choices=PHYSICS_ENGINES,
+        default=None,
+        help="the physics engine (default: the config's physics.engine)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="write the figures here")
     args = ap.parse_args(argv)
     if args.episodes < 1:
         ap.error(f"--episodes: expected an integer >= 1, got {args.episodes}")
     rows = [
-        run_terrain(t, args.episodes, args.seed, args.num_threads, args.env_id)
+        run_terrain(t, args.episodes, args.seed, args.num_threads, args.env_id, args.physics)
         for t in args.terrain
     ]
+    print(f"physics: {rows[0]['physics']}")
     print(
         f"{'terrain':8} {'falls':>7} {'unstable':>8} {'speed m/s':>9} {'dist m':>7} {'time s':>6}"
     )
@@ -145,7 +162,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             f"   |roll| <= {r['max_abs_roll_deg']:.1f} deg, |pitch| <= "
             f"{r['max_abs_pitch_deg']:.1f} deg, command vx {r['command']['vx']:.2f} m/s"
         )
-    doc = {"env_id": args.env_id, "episodes": args.episodes, "seed": args.seed, "terrains": rows}
+    doc = {
+        "env_id": args.env_id,
+        "physics": rows[0]["physics"],
+        "episodes": args.episodes,
+        "seed": args.seed,
+        "terrains": rows,
+    }
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")

@@ -55,3 +55,13 @@ def test_main_writes_json_and_checks_flags(tmp_path: Path) -> None:
         terrain_baseline.main(["--episodes", "0"])
     with pytest.raises(SystemExit):
         terrain_baseline.main(["--terrain", "lava"])
+
+
+def test_physics_flag_selects_the_engine_and_is_recorded() -> None:
+    doc = terrain_baseline.main(["--terrain", "slope", "--episodes", "1", "--physics", "tree"])
+    assert doc["physics"] == "tree"
+    [row] = doc["terrains"]
+    assert row["physics"] == "tree" and row["terrain"] == "slope"
+    assert row["falls"] + row["sim_unstable"] + row["survived"] == 1
+    with pytest.raises(SystemExit):
+        terrain_baseline.main(["--physics", "ode"])
