@@ -7,6 +7,7 @@ import json
 import math
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -67,11 +68,14 @@ def test_quick_json_keys(quick: dict[str, Any]) -> None:
         "validated_dt",
         "per_core",
         "real_time_factor",
+        "engines",
+        "bars",
         "wall_s",
     ):
         assert key in quick, key
     assert quick["schema"] == benchmark.SCHEMA
-    assert quick["physics"] == irondog.envs.config_kwargs(irondog.make_robot())["physics"]
+    # Both engines by default; the single-engine keys describe the first.
+    assert quick["physics_engines"] == ["tree", "rapier"] and quick["physics"] == "tree"
     assert quick["control_dt"] == pytest.approx(0.02)
     assert set(quick["ratios"]) == {"threads", "api_vs_bare", "irondog_vs_mujoco"}
     assert set(quick["real_time_factor"]) == {
@@ -93,58 +97,241 @@ def test_quick_values_are_finite_and_positive(quick: dict[str, Any]) -> None:
         assert r["real_time_factor"] == pytest.approx(r["env_steps_per_s"] * quick["control_dt"])
 
 
-def test_quick_rows_cover_every_path_n_and_thread_count(quick: dict[str, Any]) -> None:
-    got = {(r["path"], r["num_envs"], r["num_threads"]) for r in quick["throughput"]}
-    want = {(p, n, t) for p in ("api", "sb3", "bare") for n in (1, 16) for t in (1, 2)}
-    assert got == want
-    threads = {(r["path"], r["num_envs"]) for r in quick["ratios"]["threads"]}
-    assert threads == {(p, n) for p in ("api", "sb3", "bare") for n in (1, 16)}
-    by = {(r["path"], r["num_envs"], r["num_threads"]): r for r in quick["throughput"]}
+ENGINES = ("tree", "rapier")
+PATHS = ("api", "sb3", "bare")
+
+
+def test_quick_rows_cover_every_engine_path_n_and_thread_count(quick: dict[str, Any]) -> None:
+    key = ("physics", "path", "num_envs", "num_threads")
+    got = {tuple(r[k] for k in key) for r in quick["throughput"]}
+    want = {(e, p, n, t) for e in ENGINES for p in PATHS for n in (1, 16) for t in (1, 2)}
+    assert got == want and len(quick["throughput"]) == len(want)
+    threads = {(r["physics"], r["path"], r["num_envs"]) for r in quick["ratios"]["threads"]}
+    assert threads == {(e, p, n) for e in ENGINES for p in PATHS for n in (1, 16)}
+    by = {tuple(r[k] for k in key): r for r in quick["throughput"]}
     for r in quick["ratios"]["api_vs_bare"]:
-        api = by[(r["path"], r["num_envs"], r["num_threads"])]
-        bare = by[("bare", r["num_envs"], r["num_threads"])]
+        api = by[tuple(r[k] for k in key)]
+        bare = by[(r["physics"], "bare", r["num_envs"], r["num_threads"])]
         assert r["ratio"] == pytest.approx(api["env_steps_per_s"] / bare["env_steps_per_s"])
         assert r["overhead"] == pytest.approx(bare["env_steps_per_s"] / api["env_steps_per_s"] - 1)
         assert r["cpu_overhead"] == pytest.approx(
             bare["env_steps_per_cpu_s"] / api["env_steps_per_cpu_s"] - 1.0
         )
-    assert len(quick["ratios"]["api_vs_bare"]) == 2 * 2 * 2
+    assert len(quick["ratios"]["api_vs_bare"]) == 2 * 2 * 2 * 2
 
 
 def test_quick_api_decomposition(quick: dict[str, Any]) -> None:
     rows = quick["api_decomposition"]
-    assert [r["num_envs"] for r in rows] == [1, 16]
+    assert [(r["physics"], r["num_envs"]) for r in rows] == [
+        (e, n) for e in ENGINES for n in (1, 16)
+    ]
     for r in rows:
         assert r["steps"] > 0 and r["native_us_per_step"] > 0.0
         assert r["python_overhead"] == pytest.approx(
             r["python_us_per_step"] / r["native_us_per_step"]
         )
     # The native step of 16 envs costs more than that of one.
-    assert rows[1]["native_us_per_step"] > rows[0]["native_us_per_step"]
+    for one, sixteen in (rows[0:2], rows[2:4]):
+        assert sixteen["native_us_per_step"] > one["native_us_per_step"]
 
 
 def test_quick_validation_and_mujoco_comparison(quick: dict[str, Any]) -> None:
     settles = [v["settle_s"] for v in quick["validated_dt"]]
     assert settles == [0.0, 0.5]
-    mj = quick["validation"]["mujoco"]["ladders"]
-    assert [[r["dt"] for r in lad["results"]] for lad in mj] == [[0.004, 0.005]] * 2
-    for v, lad in zip(quick["validated_dt"], mj, strict=True):
-        passed = [r["dt"] for r in lad["results"] if r["ok"]]
-        assert v["mujoco"] == (max(passed) if passed else None)
-    for lad in quick["validation"]["irondog"]["ladders"]:
-        (r,) = lad["results"]  # irondog at its built-in dt only in quick mode
-        assert r["dt"] == quick["physics_dt"]
-    engines = {(r["engine"], r["dt"]) for r in quick["per_core"]}
-    assert ("irondog", quick["physics_dt"]) in engines
-    assert ("mujoco", quick["physics_dt"]) in engines
-    same = quick["ratios"]["irondog_vs_mujoco"][0]
-    assert same["comparison"] == "same_dt"
-    assert same["ratio"] == pytest.approx(
-        same["irondog_sim_s_per_wall_s"] / same["mujoco_sim_s_per_wall_s"]
+    val = quick["validation"]
+    assert val["dt_key"] == benchmark.DT_KEY
+    assert val["irondog"]["ladders"] == val["tree"]["ladders"]
+    for engine in (*ENGINES, "mujoco"):
+        ladders = val[engine]["ladders"]
+        assert [[r["dt"] for r in lad["results"]] for lad in ladders] == [[0.0025, 0.005]] * 2
+        conv = val[engine]["convergence"]
+        assert conv["reference_dt"] == 0.0025 and conv["episodes"] == 2
+        assert conv["rows"][0]["relative_change"] == 0.0
+        for v, lad in zip(quick["validated_dt"], ladders, strict=True):
+            for r in lad["results"]:
+                # A rung passes only if it stands, does not fall and converged.
+                assert r["ok"] == (r["stand_trot_ok"] and r["converged"])
+                assert r["stand_trot_ok"] == (r["stand_ok"] and not r["trot_fell"])
+            passed = [r["dt"] for r in lad["results"] if r["ok"]]
+            assert v[engine] == (max(passed) if passed else None)
+    engines = {(r["engine"], r["physics"], r["dt"]) for r in quick["per_core"]}
+    for e in ENGINES:
+        assert ("irondog", e, quick["physics_dt"]) in engines
+    assert ("mujoco", None, quick["physics_dt"]) in engines
+    vs = quick["ratios"]["irondog_vs_mujoco"]
+    assert [(r["physics"], r["comparison"]) for r in vs] == [
+        (e, c) for e in ENGINES for c in ("same_dt", "validated_dt", "validated_dt")
+    ]
+    for r in vs:
+        if r["ratio"] is not None:
+            assert r["ratio"] == pytest.approx(
+                r["irondog_sim_s_per_wall_s"] / r["mujoco_sim_s_per_wall_s"]
+            )
+    assert all(r["ratio"] is not None for r in vs if r["comparison"] == "same_dt")
+
+
+def test_quick_headline_and_bars(quick: dict[str, Any]) -> None:
+    e = quick["engines"]
+    assert set(e) == {*ENGINES, "mujoco"}
+    vs = quick["ratios"]["irondog_vs_mujoco"]
+    for p in ENGINES:
+        same = next(r for r in vs if r["physics"] == p and r["comparison"] == "same_dt")
+        assert e[p]["vs_mujoco_same_dt"] == same["ratio"]
+        assert e[p]["validated_dt"] == quick["validated_dt"][-1][p]
+        assert e[p]["settle_s"] == 0.5
+        # Quick mode has no N = 64: those figures are absent, and their bars unmet.
+        assert e[p]["api_env_steps_per_s"] is None and e[p]["thread_scaling"] is None
+    assert e["mujoco"]["validated_dt"] == quick["validated_dt"][-1]["mujoco"]
+    assert len(quick["bars"]) == len(ENGINES) * len(benchmark.BARS)
+    for b in quick["bars"]:
+        value = b["value"]
+        if value is None:
+            assert not b["met"]
+        elif "overhead" in b["bar"]:
+            assert b["met"] == (value <= b["target"])
+        else:
+            assert b["met"] == (value >= b["target"])
+
+
+def test_headline_reads_n64_and_the_smallest_scaling_at_or_above_it() -> None:
+    rows = []
+    for path, rate in (("api", 18000.0), ("bare", 19000.0)):
+        for n, t, k in ((64, 1, 1.0), (64, 2, 1.9), (256, 1, 1.0), (256, 2, 1.7), (16, 2, 0.5)):
+            rows.append(
+                {
+                    "physics": "tree",
+                    "path": path,
+                    "num_envs": n,
+                    "num_threads": t,
+                    "env_steps_per_s": rate * k,
+                    "env_steps_per_cpu_s": rate * k,
+                }
+            )
+    args = benchmark.Args(physics=("tree",), num_envs=(16, 64, 256))
+    threads, api = benchmark.thread_and_api_ratios(args, rows)
+    core: list[dict[str, Any]] = [
+        {
+            "engine": "irondog",
+            "physics": "tree",
+            "dt": 0.005,
+            "sim_s_per_wall_s": 60.0,
+            "sim_s_per_cpu_s": 60.0,
+        },
+        {
+            "engine": "irondog",
+            "physics": "tree",
+            "dt": 0.01,
+            "sim_s_per_wall_s": 100.0,
+            "sim_s_per_cpu_s": 100.0,
+        },
+        {
+            "engine": "mujoco",
+            "physics": None,
+            "dt": 0.005,
+            "sim_s_per_wall_s": 30.0,
+            "sim_s_per_cpu_s": 30.0,
+        },
+    ]
+    vs = [
+        benchmark.versus_mujoco(core, "tree", "same_dt", None, 0.005, 0.005),
+        benchmark.versus_mujoco(core, "tree", "validated_dt", 0.5, 0.01, 0.005),
+    ]
+    out = {
+        "physics_engines": ["tree"],
+        "validated_dt": [{"settle_s": 0.5, "tree": 0.01, "mujoco": 0.005}],
+        "ratios": {"threads": threads, "api_vs_bare": api, "irondog_vs_mujoco": vs},
+        "throughput": rows,
+        "api_decomposition": [{"physics": "tree", "num_envs": 64, "python_overhead": 0.04}],
+    }
+    e = benchmark.headline(out, 0.5)
+    assert e["tree"]["api_env_steps_per_s"] == 18000.0
+    assert e["tree"]["thread_scaling"] == pytest.approx(1.7)  # N = 256, not N = 16's 0.5
+    assert e["tree"]["vs_mujoco_validated_dt"] == pytest.approx(100.0 / 30.0)
+    assert e["tree"]["vs_mujoco_same_dt"] == pytest.approx(2.0)
+    assert e["tree"]["api_wall_overhead"] == pytest.approx(19.0 / 18.0 - 1.0)
+    met = {b["bar"]: b["met"] for b in benchmark.bars(e, ["tree"])}
+    assert list(met.values()) == [True, True, False, True, False]
+
+
+@pytest.mark.parametrize(
+    ("mean", "reference", "falls", "ok"),
+    [
+        (0.65, 0.68, 0, True),  # -4.4%
+        (0.71, 0.68, 0, True),  # +4.4%
+        (0.64, 0.68, 0, False),  # -5.9%
+        (0.72, 0.68, 0, False),  # +5.9%
+        (0.68, 0.68, 1, False),  # a fall fails whatever the distance
+        (-0.30, -0.31, 0, False),  # walking backward at the reference: nothing to converge to
+        (0.10, 0.0, 0, False),
+        (math.nan, 0.68, 0, False),
+    ],
+)
+def test_convergence_criterion(mean: float, reference: float, falls: int, ok: bool) -> None:
+    assert benchmark.converged(mean, reference, falls, 0.05) is ok
+
+
+def test_convergence_table_is_relative_to_the_first_rung() -> None:
+    def eps(*d: float, fell: bool = False) -> list[dict[str, Any]]:
+        return [{"seed": i, "distance_m": x, "fell": fell} for i, x in enumerate(d)]
+
+    table = benchmark.convergence(
+        [
+            (0.001, eps(0.66, 0.70)),
+            (0.002, eps(0.64, 0.68)),
+            (0.005, eps(0.60, 0.62)),
+            (0.01, eps(0.7, 0.7, fell=True)),
+        ],
+        0.05,
     )
-    assert [r["comparison"] for r in quick["ratios"]["irondog_vs_mujoco"][1:]] == [
-        "validated_dt"
-    ] * 2
+    assert table["reference_dt"] == 0.001 and table["episodes"] == 2
+    rows = table["rows"]
+    assert [r["mean_distance_m"] for r in rows] == pytest.approx([0.68, 0.66, 0.61, 0.7])
+    assert rows[1]["relative_change"] == pytest.approx(0.66 / 0.68 - 1.0)
+    assert [r["converged"] for r in rows] == [True, True, False, False]
+    assert [r["falls"] for r in rows] == [0, 0, 0, 2]
+    stand_trot = {"dt": 0.005, "ok": True}
+    merged = benchmark.with_convergence(stand_trot, table)
+    assert merged["stand_trot_ok"] and not merged["converged"] and not merged["ok"]
+    assert benchmark.with_convergence({"dt": 0.002, "ok": True}, table)["ok"]
+    assert not benchmark.with_convergence({"dt": 0.002, "ok": False}, table)["ok"]
+    with pytest.raises(ValueError, match=r"^dt: expected a rung"):
+        benchmark.with_convergence({"dt": 0.004, "ok": True}, table)
+    lad = benchmark.ladder_result(
+        0.5,
+        [benchmark.with_convergence({"dt": d, "ok": True}, table) for d in (0.001, 0.002, 0.005)],
+    )
+    assert lad["largest_validated_dt"] == 0.002
+
+
+def test_irondog_seeded_distances_match_the_rust_test() -> None:
+    """The computation of ``tree_env::the_seeded_mean_distance_converges_in_dt``: env i of a
+    batch seeded seed + i is the episode a lone Env seeded seed + i runs (two 1 s episodes)."""
+    batch = benchmark.irondog_seeded_distances("tree", 0.005, 2, 1.0, seed=3)
+    assert [e["seed"] for e in batch] == [3, 4]
+    lone = [benchmark.irondog_seeded_distances("tree", 0.005, 1, 1.0, seed=s)[0] for s in (3, 4)]
+    assert batch == lone
+    assert all(e["distance_m"] > 0.05 and not e["fell"] for e in batch)  # the trot walks
+
+
+def test_mujoco_seeded_replays_differ_by_seed_and_repeat() -> None:
+    a = mjr.seeded_replays(0.005, range(2), seconds=0.5)
+    assert a == mjr.seeded_replays(0.005, range(2), seconds=0.5)
+    assert a[0]["distance_m"] != a[1]["distance_m"] and not any(r["fell"] for r in a)
+    still = mjr.seeded_replays(0.005, range(2), joint_noise=0.0, seconds=0.5)
+    assert still[0] == {**still[1], "seed": 0}
+    with pytest.raises(ValueError, match=r"^joint_noise: expected"):
+        mjr.seeded_replays(0.005, range(1), joint_noise=-1.0)
+
+
+def test_the_validation_runs_at_the_configs_latency() -> None:
+    """irondog's stand-and-trot test carries servo.latency (1 control step), as MuJoCo's
+    replays do (mujoco_reference.SERVO_LATENCY), and the latency reaches the replay."""
+    latency = tomllib.loads(irondog.make_robot().config_toml())["servo"]["latency"]
+    assert mjr.SERVO_LATENCY == latency == 1
+    assert benchmark.validation_config(1.0)["task.randomization.latency"] == [latency] * 2
+    late = benchmark.irondog_validate(None, 0.0)
+    prompt = benchmark.irondog_validate(None, 0.0, {"task.randomization.latency": [0, 0]})
+    assert late["trot_distance_m"] != prompt["trot_distance_m"]
 
 
 def test_help() -> None:
@@ -170,10 +357,18 @@ def test_help() -> None:
         ("warmup_s", -1.0),
         ("repeats", 0),
         ("mujoco_ladder", (0.005, math.nan)),
+        ("mujoco_ladder", (0.005, 0.002)),
         ("irondog_ladder", (-0.001,)),
+        ("irondog_ladder", ()),
+        ("irondog_ladder", (0.001, 0.003)),
+        ("convergence_episodes", 0),
+        ("convergence_seconds", 0.0),
+        ("convergence_tol", 0.0),
         ("settle_s", (-0.5,)),
         ("seed", -1),
-        ("physics", "bogus"),
+        ("physics", ("bogus",)),
+        ("physics", ()),
+        ("physics", ("tree", "tree")),
     ],
 )
 def test_bad_args_raise_naming_the_field(field: str, value: object) -> None:
@@ -226,9 +421,7 @@ def test_irondog_validation_detects_weak_servos() -> None:
     assert not r["stand_ok"] and not r["ok"]
 
 
-def test_irondog_validation_rejects_a_dt_without_a_key() -> None:
-    with pytest.raises(ValueError, match=r"^dt: expected None"):
-        benchmark.irondog_validate(0.004, 0.0, dt_key=None)
+def test_irondog_validation_checks_its_settle() -> None:
     with pytest.raises(ValueError, match=r"^settle: expected"):
         benchmark.irondog_validate(None, -1.0)
 

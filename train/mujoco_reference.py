@@ -53,7 +53,8 @@ within 5 mm of its start and every foot slipping less than 2 mm horizontally), a
 replay of 5 s of the baseline trot's joint targets from the spawn without a fall (trunk height
 < 0.10 m or |roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz control rate,
 physics at dt. :func:`validate_control_rate` is the variant that ``train/benchmark.py`` runs in
-both engines: checks after every control step (what irondog's batch can observe). Measured
+both engines: checks after every control step (what irondog's batch can observe);
+:func:`seeded_replays` is the MuJoCo side of its seeded-mean convergence test. Measured
 figures, before and after the six-bar tendon and the latency: docs/performance.md ("Against
 MuJoCo"). Run ``python train/mujoco_reference.py --help``.
 
@@ -588,6 +589,49 @@ def validate_control_rate(
         **_tilt_ranges(tilts),
         "ok": bool(stand_ok and fell_at is None),
     }
+
+
+def seeded_replays(
+    dt: float,
+    seeds: range,
+    joint_noise: float = 0.02,
+    seconds: float = TROT_SECONDS,
+    vx: float = TROT_VX,
+    latency: int = SERVO_LATENCY,
+) -> list[dict[str, Any]]:
+    """Open-loop trot replays at physics step ``dt``, one per seed, each from
+    :func:`initial_state` with the joint angles offset by ``numpy.random.default_rng(seed)``'s
+    uniform draws in ±``joint_noise`` rad (irondog's initial joint noise; its latency line
+    starts filled with that pose, as irondog's does). A fall is checked after each control
+    step. Returns per seed ``seed``, ``distance_m`` (trunk x travelled, up to a fall) and
+    ``fell``: the MuJoCo side of the benchmark's seeded-mean convergence test."""
+    if not (math.isfinite(joint_noise) and joint_noise >= 0.0):
+        raise ValueError(f"joint_noise: expected a finite number >= 0 (rad), got {joint_noise}")
+    model = build_model(dt)
+    data = mujoco.MjData(model)
+    adr = _joint_qpos_adr(model)
+    targets = trot_targets(seconds, CONTROL_DT, vx)
+    counts = [int(n) for n in _hold_counts(len(targets), dt, CONTROL_DT)]
+    out = []
+    for seed in seeds:
+        initial_state(model, data)
+        q0 = standing_pose() + np.random.default_rng(seed).uniform(-joint_noise, joint_noise, 12)
+        data.qpos[adr] = q0
+        data.ctrl[:] = _ctrl_order(model, q0)
+        mujoco.mj_forward(model, data)
+        rows = [_ctrl_order(model, r) for r in delayed(targets, latency, q0)]
+        x0 = float(data.qpos[0])
+        fell = False
+        for row, n in zip(rows, counts, strict=True):
+            data.ctrl[:] = row
+            mujoco.mj_step(model, data, nstep=n)
+            roll, pitch = _roll_pitch(data.qpos[3:7])
+            z = float(data.qpos[2])
+            if not (z >= FALL_HEIGHT and abs(roll) <= FALL_TILT and abs(pitch) <= FALL_TILT):
+                fell = True
+                break
+        out.append({"seed": seed, "distance_m": float(data.qpos[0]) - x0, "fell": fell})
+    return out
 
 
 def step_timing(
