@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -130,6 +131,41 @@ def test_tendon_stiffness_damping_and_armature_block(model: mujoco.MjModel) -> N
 
 def test_total_mass(model: mujoco.MjModel) -> None:
     assert mujoco.mj_getTotalmass(model) == pytest.approx(2.5722, abs=1e-4)
+
+
+def test_friction_cone_and_noslip(model: mujoco.MjModel) -> None:
+    # The default cone is elliptic (irondog's Coulomb disc); the pyramid and noslip on request.
+    assert model.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
+    assert model.opt.noslip_iterations == 0
+    pyr = mjr.build_model(0.002, cone="pyramidal", noslip_iterations=5)
+    assert pyr.opt.cone == mujoco.mjtCone.mjCONE_PYRAMIDAL and pyr.opt.noslip_iterations == 5
+    with pytest.raises(ValueError, match="cone: expected one of"):
+        mjr.build_model(0.002, cone="round")
+    with pytest.raises(ValueError, match="noslip_iterations: expected an int >= 0"):
+        mjr.build_model(0.002, noslip_iterations=-1)
+
+
+def _stand_feet(dt: float, **model_kw: Any) -> tuple[mjr.FloatArray, mjr.FloatArray, float]:
+    """Foot centres at the spawn and after 2 s holding the standing pose, and the trunk z."""
+    m = mjr.build_model(dt, **model_kw)
+    d = mujoco.MjData(m)
+    mjr.initial_state(m, d)
+    feet = mjr._foot_body_ids(m)
+    start = d.xpos[feet].copy()
+    mjr.Servos(m, d, "standing").hold(mjr.standing_pose(), round(2.0 / dt))
+    return start, d.xpos[feet].copy(), float(d.qpos[2])
+
+
+def test_soft_friction_creeps_and_noslip_holds() -> None:
+    # Landing from the spawn, MuJoCo's soft friction lets the back feet creep ~0.66 mm outward
+    # (to where they rest without friction); noslip holds them where they landed, as irondog's
+    # engines do (docs/performance.md, "The same robot in MuJoCo").
+    start, end, _ = _stand_feet(0.005)
+    creep = np.abs(end[2:, 1]) - np.abs(start[2:, 1])
+    assert np.all(creep > 0.4e-3), creep
+    start, end, _ = _stand_feet(0.005, noslip_iterations=10)
+    creep = np.abs(end[2:, 1]) - np.abs(start[2:, 1])
+    assert np.all(np.abs(creep) < 0.05e-3), creep
 
 
 def test_floor_contact_only(model: mujoco.MjModel) -> None:
@@ -341,6 +377,7 @@ def test_main_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert data["largest_validated_dt"] in (None, 0.004)
     assert data["largest_validated_dt"] == (0.004 if r["ok"] else None)
     assert data["latency_steps"] == 1 and data["sixbar"] == "standing"
+    assert data["cone"] == "elliptic" and data["noslip_iterations"] == 0
     assert "roll (°)" in printed and "latency 1 control steps" in printed
 
 
@@ -355,6 +392,8 @@ def test_main_exact_sixbar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert r["stand_ok"] and not r["trot_fell"] and r["ok"]
     with pytest.raises(SystemExit):
         mjr.main(["--latency", "-1"])
+    with pytest.raises(SystemExit):
+        mjr.main(["--noslip-iterations", "-1"])
 
 
 def test_help() -> None:

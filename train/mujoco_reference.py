@@ -43,9 +43,14 @@ docs/architecture.md ("Performance targets"):
   ``discardvisual`` drops them; the URDF's explicit inertials keep the mass), and no robot geom
   collides with another (``contype = 1, conaffinity = 0`` on the collision geoms of
   the robot, ``contype = 0, conaffinity = 1`` on the floor). Friction ``friction`` on both sides
-  (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``); everything else
-  (condim 3, pyramidal cone, solref (0.02, 1), solimp (0.9, 0.95, 0.001, 0.5, 2), solver Newton,
-  gravity −9.81) is MuJoCo's default.
+  (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``). The friction cone
+  is ``elliptic`` (``cone``): irondog's engines bound the tangential force by a Coulomb disc,
+  which MuJoCo's default pyramid approximates by four edges; the pyramid's softer friction
+  lets the stance feet creep, which narrows the trot's pitch range by 2–3° (docs/performance.md,
+  "The same robot in MuJoCo"). Everything else (condim 3, solref (0.02, 1), solimp (0.9, 0.95,
+  0.001, 0.5, 2), no noslip, solver Newton, gravity −9.81) is MuJoCo's default: a stiffer
+  contact (solimp near 1) makes MuJoCo's trot walk backward, an artifact of MuJoCo's contacts
+  rather than irondog's robot.
 
 The validation test (the same as irondog's): stand 2 s holding the Table 5 pose (trunk height
 within 5 mm of its start and every foot slipping less than 2 mm horizontally), after a landing
@@ -68,8 +73,11 @@ What still differs from irondog's servos, as far as MuJoCo goes:
   the moment arms are those of the standing pose. ``sixbar="exact"`` (:class:`Servos`) removes
   that at the cost of a Python step per physics step (not what :func:`step_timing` times), but
   for the rotor's velocity-product force.
-* **Contacts.** MuJoCo's soft contacts (solref/solimp, pyramidal cone, Newton) against rapier's
-  (PGS, its softness, the anchored foot friction of ``world.rs``) or the tree engine's solve.
+* **Contacts.** MuJoCo's soft contacts (solref/solimp, Newton) against rapier's (PGS, its
+  softness, the anchored foot friction of ``world.rs``) or the tree engine's (a velocity-level
+  solve, exact Coulomb disc, Baumgarte β): standing under friction loads MuJoCo's feet sink
+  0.7–1.0 mm (the back tibia boxes touch), irondog's 0–0.04 mm, and MuJoCo's friction creeps
+  where irondog's stance feet hold (``noslip_iterations`` removes that creep).
 * **Rest.** No deadband in either (``servo.deadband`` = 0), no encoder or IMU noise here; MuJoCo
   integrates the servo damping implicitly (implicitfast), irondog's default law is explicit.
 """
@@ -177,6 +185,10 @@ def delayed(targets: FloatArray, latency: int, initial: FloatArray) -> FloatArra
     return np.concatenate([head, targets[: len(targets) - len(head)]], axis=0)
 
 
+#: MuJoCo's friction cones by name (:func:`build_model`'s ``cone``).
+CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+
+
 def build_model(
     dt: float,
     *,
@@ -184,17 +196,26 @@ def build_model(
     kd: float = SERVO_KD,
     armature: float = SERVO_ARMATURE,
     friction: float = 1.0,
+    cone: str = "elliptic",
+    noslip_iterations: int = 0,
 ) -> mujoco.MjModel:
     """The MuJoCo model of irondog's exported robot at physics step ``dt``.
 
     ``kp`` (N·m/rad) and ``kd`` (N·m·s/rad) are the servo PD gains (MuJoCo position actuators
     with ``kv = kd``), ``armature`` (kg·m²) the reflected rotor inertia of every servo and
-    ``friction`` the foot/leg–floor friction coefficient. Actuator i is servo i of
-    ``JOINT_NAMES`` (the tibia ones on their six-bar tendons; ``ctrl`` is :func:`servo_ctrl` of
-    the joint targets). See the module doc for the choices.
+    ``friction`` the foot/leg–floor friction coefficient. ``cone`` is MuJoCo's friction cone
+    (:data:`CONES`; ``"elliptic"``, the Coulomb disc of irondog's engines, or MuJoCo's default
+    ``"pyramidal"``) and ``noslip_iterations`` its noslip post-solve (0: off, MuJoCo's
+    default). Actuator i is servo i of ``JOINT_NAMES`` (the tibia ones on their six-bar
+    tendons; ``ctrl`` is :func:`servo_ctrl` of the joint targets). See the module doc for the
+    choices.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be a finite number > 0, got {dt}")
+    if cone not in CONES:
+        raise ValueError(f"cone: expected one of {tuple(CONES)}, got {cone!r}")
+    if not (isinstance(noslip_iterations, int) and noslip_iterations >= 0):
+        raise ValueError(f"noslip_iterations: expected an int >= 0, got {noslip_iterations!r}")
     spec = mujoco.MjSpec.from_string(irondog.urdf())
     spec.compiler.fusestatic = False  # keep the (massless, welded) foot bodies
     spec.compiler.discardvisual = True  # the URDF's visual geoms duplicate the collision ones
@@ -202,6 +223,8 @@ def build_model(
     spec.compiler.balanceinertia = False
     spec.option.timestep = dt
     spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.cone = CONES[cone]
+    spec.option.noslip_iterations = noslip_iterations
 
     trunk = spec.body("trunk")
     trunk.add_freejoint(name="root")
@@ -393,7 +416,7 @@ def stand_test(
     seconds: float = STAND_SECONDS,
     sixbar: str = "standing",
     settle: float = 0.0,
-    **model_kw: float,
+    **model_kw: Any,
 ) -> dict[str, Any]:
     """Stand ``seconds`` at physics step ``dt`` holding the standing pose (tibia servos as
     :class:`Servos` ``sixbar``), after ``settle`` s of landing from the spawn (0: measured from
@@ -442,7 +465,7 @@ def trot_replay_test(
     vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
-    **model_kw: float,
+    **model_kw: Any,
 ) -> dict[str, Any]:
     """Replay ``seconds`` of the trot's joint targets open loop from the standing state at
     physics step ``dt`` (sample-and-hold over each control step, each acting ``latency``
@@ -490,7 +513,7 @@ def validate(
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
     settle: float = 0.0,
-    **model_kw: float,
+    **model_kw: Any,
 ) -> dict[str, Any]:
     """The validation test at physics step ``dt``: :func:`stand_test` (after ``settle``) and
     :func:`trot_replay_test` (with ``latency`` and ``sixbar``); ``ok`` if the robot stands and
@@ -507,7 +530,7 @@ def largest_validated_dt(
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
     settle: float = 0.0,
-    **model_kw: float,
+    **model_kw: Any,
 ) -> tuple[float | None, list[dict[str, Any]]]:
     """Run :func:`validate` over the ``ladder`` of dt values. Returns the largest dt that passes
     (None if none does) and every result, in ladder order."""
@@ -524,7 +547,7 @@ def validate_control_rate(
     vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
-    **model_kw: float,
+    **model_kw: Any,
 ) -> dict[str, Any]:
     """The validation test as irondog's batch can observe it: every check after each control
     step (every ``CONTROL_DT``), not after each physics step.
@@ -635,7 +658,7 @@ def seeded_replays(
 
 
 def step_timing(
-    dt: float, seconds: float = 2.0, min_wall_s: float = 1.0, **model_kw: float
+    dt: float, seconds: float = 2.0, min_wall_s: float = 1.0, **model_kw: Any
 ) -> dict[str, float]:
     """Time the trot replay at physics step ``dt`` on one core: ``seconds`` of simulated time,
     ``mj_step`` in a tight loop (``nstep`` physics steps per control step, one ``ctrl`` write
@@ -676,22 +699,23 @@ def step_timing(
     }
 
 
-def steps_per_second(dt: float, seconds: float = 2.0, **model_kw: float) -> float:
+def steps_per_second(dt: float, seconds: float = 2.0, **model_kw: Any) -> float:
     """Simulated seconds per wall second of the trot replay at ``dt`` (see :func:`step_timing`,
     which also gives the µs per physics step)."""
     return step_timing(dt, seconds, **model_kw)["sim_s_per_wall_s"]
 
 
-def body_pose_slip(dt: float, friction: float = 1.0) -> dict[str, float]:
+def body_pose_slip(dt: float, friction: float = 1.0, **model_kw: Any) -> dict[str, float]:
     """The body-pose scenario's joint targets (``irondog.scenarios.body_pose``: the same cases,
     ramps and holds, body IK on the stand pattern's feet) replayed in MuJoCo at physics step
     ``dt``: after a 0.5 s landing in the Table 5 pose and the scenario's settle, each case's
     largest horizontal foot-centre travel (m) from its start, by case label. A cross-check of
-    irondog's contact model: the same robot, gains, latency and commands in another engine."""
+    irondog's contact model: the same robot, gains, latency and commands in another engine.
+    ``model_kw`` go to :func:`build_model` (``cone``, ``noslip_iterations``)."""
     from irondog.scenarios import body_pose, smoothstep
 
     robot = irondog.make_robot()
-    model = build_model(dt, friction=friction)
+    model = build_model(dt, friction=friction, **model_kw)
     data = mujoco.MjData(model)
     initial_state(model, data)
     feet_ids = _foot_body_ids(model)
@@ -792,6 +816,20 @@ def main(argv: list[str] | None = None) -> int:
         "(the model as built, what the timing runs) or exact, updated every physics step",
     )
     parser.add_argument(
+        "--cone",
+        choices=tuple(CONES),
+        default="elliptic",
+        help="MuJoCo's friction cone: elliptic (the Coulomb disc irondog's engines use; the "
+        "default) or pyramidal (MuJoCo's own default, the model before the parity study)",
+    )
+    parser.add_argument(
+        "--noslip-iterations",
+        type=int,
+        default=0,
+        help="MuJoCo's noslip post-solve iterations (default 0: off), which remove the soft "
+        "friction's creep",
+    )
+    parser.add_argument(
         "--body-pose",
         action="store_true",
         help="instead: replay the body-pose scenario's targets at dt = 1, 2 and 5 ms and print "
@@ -800,7 +838,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.body_pose:
         for dt in (0.001, 0.002, 0.005):
-            slip = body_pose_slip(dt)
+            slip = body_pose_slip(dt, cone=args.cone, noslip_iterations=args.noslip_iterations)
             cells = ", ".join(f"{k} {1e3 * v:.2f}" for k, v in slip.items())
             print(f"dt {dt * 1e3:g} ms: {cells}; worst {1e3 * max(slip.values()):.2f} mm")
         return 0
@@ -809,7 +847,14 @@ def main(argv: list[str] | None = None) -> int:
     min_wall = 0.2 if args.quick else 2.0
     if args.latency < 0:
         parser.error(f"--latency: expected an int >= 0 (control steps), got {args.latency}")
-    kw = {"kp": args.kp, "kd": args.kd}
+    if args.noslip_iterations < 0:
+        parser.error(f"--noslip-iterations: expected an int >= 0, got {args.noslip_iterations}")
+    kw: dict[str, Any] = {
+        "kp": args.kp,
+        "kd": args.kd,
+        "cone": args.cone,
+        "noslip_iterations": args.noslip_iterations,
+    }
     if not (math.isfinite(args.settle_s) and args.settle_s >= 0.0):
         parser.error(f"--settle-s: expected a finite number >= 0 (s), got {args.settle_s}")
     best, results = largest_validated_dt(ladder, args.latency, args.sixbar, args.settle_s, **kw)
@@ -819,7 +864,8 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"MuJoCo {mujoco.__version__}, kp = {args.kp}, kd = {args.kd}, "
         f"latency {args.latency} control steps, six-bar {args.sixbar}, "
-        f"stand after a {args.settle_s:g} s landing, implicitfast"
+        f"stand after a {args.settle_s:g} s landing, implicitfast, {args.cone} cone, "
+        f"noslip {args.noslip_iterations}"
     )
     print(
         "| dt (ms) | dz (mm) | slip (mm) | height (mm) | stand | trot (5 s) | dist (m) "
@@ -838,6 +884,8 @@ def main(argv: list[str] | None = None) -> int:
             "kd": args.kd,
             "latency_steps": args.latency,
             "sixbar": args.sixbar,
+            "cone": args.cone,
+            "noslip_iterations": args.noslip_iterations,
             "settle_s": args.settle_s,
             "largest_validated_dt": best,
             "results": results,
