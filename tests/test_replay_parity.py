@@ -1,0 +1,79 @@
+"""Tests of scripts/replay_parity.py: its help, the bars, argument errors, and one short row."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+import replay_parity
+
+
+def test_help() -> None:
+    with pytest.raises(SystemExit) as e:
+        replay_parity.main(["--help"])
+    assert e.value.code == 0
+
+
+def test_bad_arguments_are_refused() -> None:
+    for argv in (
+        ["--engines", "ode"],
+        ["--seeds", "-1"],
+        ["--latency", "11"],
+        ["--dts", "0.002,-1"],
+        ["--dts", "fast"],
+        ["--cone", "round"],
+        ["--noslip-iterations", "-2"],
+    ):
+        with pytest.raises(SystemExit) as e:
+            replay_parity.main(argv)
+        assert e.value.code == 2, argv
+
+
+def test_bars() -> None:
+    ref = {
+        "distance_m": 0.30,
+        "roll_range_rad": math.radians(12.0),
+        "pitch_range_rad": math.radians(8.0),
+        "stand_height_m": 0.2100,
+    }
+    same = replay_parity.bars(ref, ref)
+    assert all(same.values())
+    off = {
+        "distance_m": 0.30 * 1.16,
+        "roll_range_rad": math.radians(13.9),
+        "pitch_range_rad": math.radians(10.1),
+        "stand_height_m": 0.2111,
+    }
+    assert replay_parity.bars(off, ref) == {
+        "distance": False,
+        "roll": True,
+        "pitch": False,
+        "height": False,
+    }
+
+
+def test_summary_means_and_falls() -> None:
+    rows = {
+        "distance_m": np.array([0.2, 0.4]),
+        "roll_range_rad": np.array([0.1, 0.3]),
+        "pitch_range_rad": np.array([0.2, 0.2]),
+        "fell": np.array([0.0, 1.0]),
+    }
+    s = replay_parity.summary(rows, 0.21)
+    assert s["distance_m"] == pytest.approx(0.3) and s["distance_m_std"] == pytest.approx(0.1)
+    assert s["pitch_range_rad_std"] == 0.0 and s["falls"] == 1.0 and s["stand_height_m"] == 0.21
+
+
+def test_seeded_rows_have_one_entry_per_seed() -> None:
+    rows, height = replay_parity.mujoco_rows(0.005, 1, 2)
+    assert all(v.shape == (2,) for v in rows.values())
+    assert rows["distance_m"][0] != rows["distance_m"][1]  # different noise, different replays
+    assert 0.20 < height < 0.215 and not rows["fell"].any()
+    rows, height = replay_parity.irondog_rows("tree", 0.005, 1, 2)
+    assert all(v.shape == (2,) for v in rows.values())
+    assert 0.20 < height < 0.215 and not rows["fell"].any()
