@@ -4,7 +4,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use irondog_core::RobotModel;
-use irondog_sim::world::ServoIntegration;
+use irondog_sim::params::ServoIntegration;
 use irondog_sim::{Formulation, RobotWorld, WorldParams};
 
 const EXPLICIT: ServoIntegration = ServoIntegration::Explicit;

@@ -14,6 +14,7 @@ use irondog_core::task::{CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
 use crate::error::{Error, Result};
+use crate::params::{Ground, WorldParams};
 use crate::physics::{Physics, World};
 use crate::randomize::{self, Episode};
 use crate::rng::Rng;
@@ -23,7 +24,6 @@ use crate::task::{
     sample_command, write_observation,
 };
 use crate::terrain::{Heightfield, TerrainKind};
-use crate::world::{Ground, WorldParams};
 
 /// The number of reward terms (`REWARD_TERMS`).
 pub const N_REWARD_TERMS: usize = 8;
@@ -607,8 +607,8 @@ fn check_state(s: &TaskState) -> Result<()> {
             .all(|v| v.iter().all(|x| x.is_finite()))
         && s.ground_height.is_finite();
     let bounded = s.trunk_position.norm() < 1.0e4
-        && s.trunk_linvel.norm() < f64::from(crate::world::MAX_SPEED)
-        && s.trunk_angvel.norm() < f64::from(crate::world::MAX_SPIN);
+        && s.trunk_linvel.norm() < f64::from(crate::params::MAX_SPEED)
+        && s.trunk_angvel.norm() < f64::from(crate::params::MAX_SPIN);
     if finite && bounded {
         Ok(())
     } else {

@@ -10,8 +10,9 @@ use irondog_core::RobotModel;
 use irondog_core::config::EngineKind;
 
 use crate::error::Result;
+use crate::params::WorldParams;
+use crate::rapier::RobotWorld;
 use crate::tree::world::TreeWorld;
-use crate::world::{RobotWorld, WorldParams};
 
 /// What an episode asks of the robot's physics, whatever the engine.
 pub trait Physics {

@@ -4,7 +4,7 @@ mod common;
 
 use irondog_core::RobotModel;
 use irondog_core::config::EngineKind;
-use irondog_sim::world::ServoIntegration;
+use irondog_sim::params::ServoIntegration;
 use irondog_sim::{Ground, Result, RobotWorld, WorldParams};
 
 #[test]

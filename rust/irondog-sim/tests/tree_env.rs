@@ -53,8 +53,8 @@ fn batch_rollout(n: usize, threads: usize, steps: usize) -> Result<(Vec<u32>, Ve
         // The same action sequence for env 0 whatever n: env i's actions come from their own
         // draws.
         let mut actions = vec![0.0f32; 12 * n];
-        for k in 0..12 {
-            actions[k] = rng.range(-0.3, 0.3) as f32;
+        for a in actions.iter_mut().take(12) {
+            *a = rng.range(-0.3, 0.3) as f32;
         }
         b.step(&actions)?;
         obs.extend(b.observations()[..OBS_SIZE].iter().map(|v| v.to_bits()));

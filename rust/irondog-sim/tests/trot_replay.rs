@@ -5,7 +5,7 @@
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics::leg_ik_unlimited;
 use irondog_core::{Leg, RobotModel};
-use irondog_sim::world::ServoIntegration;
+use irondog_sim::params::ServoIntegration;
 use irondog_sim::{Formulation, Result, RobotWorld, WorldParams};
 
 /// What a trot replay measured.

@@ -5,9 +5,9 @@ use std::sync::Arc;
 
 use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
+use irondog_sim::Ground;
 use irondog_sim::task::baseline_targets;
 use irondog_sim::terrain::{Heightfield, slope_height};
-use irondog_sim::world::Ground;
 use irondog_sim::{Result, RobotWorld, WorldParams};
 
 fn settle(w: &mut RobotWorld, steps: usize) -> Result<()> {
@@ -242,5 +242,14 @@ fn tilt_platform_follows_the_schedule() -> Result<()> {
     // Small-angle check of the plane: z ≈ −pitch·x... sign by the rotation Ry(pitch)·Rx(roll).
     let z = w.ground_height(0.3, 0.0);
     assert!((z + 0.3 * pitch.tan()).abs() < 1e-3, "{z} vs pitch {pitch}");
+    // One control step on, rolled and pitched: the platform's f32 rotation is the
+    // engine-neutral Ry(pitch)·Rx(roll).
+    settle(&mut w, 1)?;
+    let [roll, pitch] = irondog_sim::terrain::tilt_at(&cfg, w.time());
+    assert!(roll.abs() > 0.05 && pitch.abs() > 0.05, "{roll}, {pitch}");
+    let r = irondog_sim::ground::tilt_rotation([roll, pitch]);
+    let q = w.ground_quaternion();
+    let e = [q[0] - r.w, q[1] - r.i, q[2] - r.j, q[3] - r.k];
+    assert!(e.iter().all(|d| d.abs() < 1e-6), "{q:?} vs {r:?}");
     Ok(())
 }

@@ -36,7 +36,7 @@ use irondog_core::sixbar::SixBar;
 use super::spatial::{Mat3, RigidInertia, Vec3};
 use crate::actuation::KneeMap;
 use crate::error::{Error, Result};
-use crate::world::WorldParams;
+use crate::params::WorldParams;
 
 /// Number of bodies: the trunk and 4 × (coxa, femur, tibia).
 pub const NB: usize = 13;

@@ -24,9 +24,9 @@ use super::servo_implicit::{TreeServos, servo_state, targets_for_joints};
 use super::spatial::Vec3;
 use super::step::TreeStepper;
 use crate::error::{Error, Result};
+use crate::params::{CONTACT_TOLERANCE, Ground, MAX_SPEED, MAX_SPIN, WorldParams};
 use crate::physics::Physics;
 use crate::terrain::slope_height;
-use crate::world::{CONTACT_TOLERANCE, Ground, MAX_SPEED, MAX_SPIN, WorldParams};
 
 /// The simulated robot on the tree engine.
 #[derive(Debug, Clone)]
