@@ -46,7 +46,7 @@ docs/architecture.md ("Performance targets"):
   (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``). The friction cone
   is ``elliptic`` (``cone``): irondog's engines bound the tangential force by a Coulomb disc,
   which MuJoCo's default pyramid approximates by four edges; the pyramid's softer friction
-  lets the stance feet creep, which narrows the trot's pitch range by 2–3° (docs/performance.md,
+  lets the stance feet creep, which narrows the trot's pitch range by 1.3–2.5° (docs/performance.md,
   "The same robot in MuJoCo"). Everything else (condim 3, solref (0.02, 1), solimp (0.9, 0.95,
   0.001, 0.5, 2), no noslip, solver Newton, gravity −9.81) is MuJoCo's default: a stiffer
   contact (solimp near 1) makes MuJoCo's trot walk backward, an artifact of MuJoCo's contacts
