@@ -1,7 +1,8 @@
 //! The `tree` dynamics core at one random state, armature on: forward kinematics, the armature
-//! terms, RNEA (bias forces), CRBA, the LᵀDL factorisation and solve, ABA, the whole forward
-//! dynamics both ways (CRBA + RNEA + LᵀDL against kinematics + ABA), and a dense 18×18 Cholesky
-//! of the same mass matrix for reference.
+//! terms, RNEA (bias forces), CRBA, the LᵀDL factorisation and solve (and the solve alone, which
+//! the contact solve repeats per Jacobian row), ABA, the whole forward dynamics both ways (CRBA +
+//! RNEA + LᵀDL against kinematics + ABA), and a dense 18×18 Cholesky of the same mass matrix for
+//! reference.
 
 use std::hint::black_box;
 
@@ -53,6 +54,12 @@ fn bench(c: &mut Criterion) {
     });
     g.bench_function("ltdl_factor_solve", |bch| {
         bch.iter(|| Ltdl::factor(black_box(&m), &t.dof_parent).map(|f| f.solve(&rhs)))
+    });
+    let Ok(factors) = Ltdl::factor(&m, &t.dof_parent) else {
+        panic!("factor");
+    };
+    g.bench_function("ltdl_solve", |bch| {
+        bch.iter(|| factors.solve(black_box(&rhs)))
     });
     g.bench_function("dense_cholesky_factor_solve", |bch| {
         let mn = SMatrix::<f64, 18, 18>::from_fn(|i, j| m[i][j]);

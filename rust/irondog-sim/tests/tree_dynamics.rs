@@ -305,6 +305,9 @@ fn mass_matrix_columns_are_rnea_differences() {
 #[test]
 fn ltdl_reproduces_the_mass_matrix() {
     let (robot, t) = tree(Some(J), G);
+    // The tree's λ is the one the solve has its unrolled path for (tested against ABA and a
+    // dense Cholesky in `aba_equals_the_ltdl_and_dense_solves`).
+    assert_eq!(t.dof_parent, irondog_sim::tree::ltdl::FLOATING_LEGS);
     let mut rng = Rng::new(6);
     for _ in 0..20 {
         let (q, _) = random_state(&robot, &mut rng);

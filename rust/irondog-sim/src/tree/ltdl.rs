@@ -4,9 +4,32 @@
 //! M = Lᵀ·D·L with L unit lower triangular and D diagonal. Because λ(i) < i and L keeps the
 //! branch-induced sparsity of M, the factorisation touches only the entries (i, j) with j an
 //! ancestor of i: no fill-in, no pivoting, in place, no heap.
+//!
+//! The solve has a fast path for the robot's own λ ([`FLOATING_LEGS`]: the six trunk DoFs as a
+//! chain, then four chains of three joints on the last trunk DoF): the same sums, unrolled with
+//! fixed indices (99 entries of L each way and 18 multiplications by 1/D), in place of following
+//! λ entry by entry. Any other λ takes the general path.
 
-use super::model::{GenMat, GenVec, NV};
+use super::model::{BASE_DOFS, GenMat, GenVec, NV};
 use crate::error::{Error, Result};
+
+/// The tree's DoF parent array (`TreeModel::dof_parent`): the trunk's six DoFs as a chain and
+/// each leg's coxa, femur and knee as a chain on the last trunk DoF.
+pub const FLOATING_LEGS: [Option<usize>; NV] = {
+    let mut p = [None; NV];
+    let mut i = 1;
+    while i < NV {
+        p[i] = Some(if i < BASE_DOFS {
+            i - 1
+        } else if (i - BASE_DOFS).is_multiple_of(3) {
+            BASE_DOFS - 1
+        } else {
+            i - 1
+        });
+        i += 1;
+    }
+    p
+};
 
 /// The factors of M = Lᵀ·D·L: the strict lower triangle of `l` is L (the unit diagonal is
 /// implied) and its diagonal is D.
@@ -16,6 +39,10 @@ pub struct Ltdl {
     pub l: GenMat,
     /// The DoF parent array the factors follow.
     pub parent: [Option<usize>; NV],
+    /// 1/D.
+    inv_d: GenVec,
+    /// Whether `parent` is [`FLOATING_LEGS`] (the fast solve).
+    floating_legs: bool,
 }
 
 impl Ltdl {
@@ -44,13 +71,18 @@ impl Ltdl {
             }
         }
         Ok(Ltdl {
+            inv_d: std::array::from_fn(|i| 1.0 / h[i][i]),
             l: h,
             parent: *parent,
+            floating_legs: *parent == FLOATING_LEGS,
         })
     }
 
     /// Solve M·x = b.
     pub fn solve(&self, b: &GenVec) -> GenVec {
+        if self.floating_legs {
+            return self.solve_floating_legs(b);
+        }
         let mut x = *b;
         // Lᵀ·y = b.
         for i in (0..NV).rev() {
@@ -70,6 +102,61 @@ impl Ltdl {
                 x[i] -= self.l[i][jj] * x[jj];
                 j = self.parent[jj];
             }
+        }
+        x
+    }
+
+    /// [`Ltdl::solve`] for λ = [`FLOATING_LEGS`]: every row's ancestors are known, so the loops
+    /// have fixed bounds. Leg l's coxa, femur and knee are DoFs c, c + 1, c + 2 (c = 6 + 3·l),
+    /// with ancestors (5, …, 0), (c, 5, …, 0) and (c + 1, c, 5, …, 0).
+    fn solve_floating_legs(&self, b: &GenVec) -> GenVec {
+        const T: usize = BASE_DOFS;
+        let l = &self.l;
+        let mut x = *b;
+        // Lᵀ·y = b: each row, from the last, pushes its value to its ancestors.
+        for leg in 0..4 {
+            let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
+            let xk = x[k];
+            x[f] -= l[k][f] * xk;
+            let xf = x[f];
+            x[c] -= l[k][c] * xk + l[f][c] * xf;
+            let xc = x[c];
+            let (lk, lf, lc) = (&l[k], &l[f], &l[c]);
+            for j in 0..T {
+                x[j] -= lk[j] * xk + lf[j] * xf + lc[j] * xc;
+            }
+        }
+        for i in (1..T).rev() {
+            let xi = x[i];
+            let li = &l[i];
+            for j in 0..i {
+                x[j] -= li[j] * xi;
+            }
+        }
+        for (xi, d) in x.iter_mut().zip(&self.inv_d) {
+            *xi *= d;
+        }
+        // L·x = y: each row, from the first, takes its ancestors' values.
+        for i in 1..T {
+            let li = &l[i];
+            let mut s = 0.0;
+            for j in 0..i {
+                s += li[j] * x[j];
+            }
+            x[i] -= s;
+        }
+        let base: [f64; T] = std::array::from_fn(|j| x[j]);
+        for leg in 0..4 {
+            let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
+            let (mut sc, mut sf, mut sk) = (0.0, 0.0, 0.0);
+            for j in 0..T {
+                sc += l[c][j] * base[j];
+                sf += l[f][j] * base[j];
+                sk += l[k][j] * base[j];
+            }
+            x[c] -= sc;
+            x[f] -= sf + l[f][c] * x[c];
+            x[k] -= sk + l[k][c] * x[c] + l[k][f] * x[f];
         }
         x
     }
