@@ -146,6 +146,11 @@ def test_quick_validation_and_mujoco_comparison(quick: dict[str, Any]) -> None:
         assert [[r["dt"] for r in lad["results"]] for lad in ladders] == [[0.0025, 0.005]] * 2
         conv = val[engine]["convergence"]
         assert conv["reference_dt"] == 0.0025 and conv["episodes"] == 2
+        loop = val[engine].get("open_loop_convergence")
+        assert (loop is None) == (engine == "mujoco")
+        if loop is not None:
+            assert [r["dt"] for r in loop["rows"]] == [0.0025, 0.005]
+            assert loop["rows"] != conv["rows"]
         assert conv["rows"][0]["relative_change"] == 0.0
         for v, lad in zip(quick["validated_dt"], ladders, strict=True):
             for r in lad["results"]:
@@ -311,6 +316,9 @@ def test_irondog_seeded_distances_match_the_rust_test() -> None:
     lone = [benchmark.irondog_seeded_distances("tree", 0.005, 1, 1.0, seed=s)[0] for s in (3, 4)]
     assert batch == lone
     assert all(e["distance_m"] > 0.05 and not e["fell"] for e in batch)  # the trot walks
+    loop = benchmark.irondog_seeded_distances("tree", 0.005, 2, 1.0, seed=3, open_loop=True)
+    assert all(e["distance_m"] > 0.05 and not e["fell"] for e in loop)
+    assert loop != batch  # no heading hold, joint mode
 
 
 def test_mujoco_seeded_replays_differ_by_seed_and_repeat() -> None:

@@ -76,13 +76,16 @@ JSON keys (stable; rows of irondog runners carry ``physics``, the engine):
 * ``api_decomposition``: rows ``{physics, num_envs, steps, native_us_per_step,
   python_us_per_step, python_overhead}``: one thread, the vector API's step time inside the
   native calls and outside them (python_overhead = outside / inside), from the same calls.
-* ``validation``: ``{dt_key, <engine>: {ladders, convergence}, mujoco: {ladders, convergence},
-  irondog: {dt_key, ladders, convergence} (the first engine's)}``; each ladder ``{settle_s,
+* ``validation``: ``{dt_key, <engine>: {ladders, convergence, open_loop_convergence},
+  mujoco: {ladders, convergence}, irondog: {dt_key, …} (the first engine's)}``; each ladder
+  ``{settle_s,
   largest_validated_dt, results}``, each result the keys of
   ``mujoco_reference.validate_control_rate`` plus ``stand_trot_ok``, ``converged``,
   ``seeded_mean_distance_m``, ``seeded_relative_change`` and ``ok`` (all three); each
   convergence ``{reference_dt, tolerance, episodes, seconds, rows}``, rows ``{dt,
-  mean_distance_m, distances_m, falls, relative_change, converged}``.
+  mean_distance_m, distances_m, falls, relative_change, converged}``;
+  ``open_loop_convergence`` is MuJoCo's version of the test run on irondog (``joint`` mode,
+  ``baseline_actions()``, no heading hold), reported beside it and not gating.
 * ``validated_dt``: rows ``{settle_s, irondog (the first engine), <engine>…, mujoco}`` (s, None
   if no rung passes).
 * ``per_core``: rows ``{engine ("irondog" | "mujoco"), physics (None for MuJoCo), dt,
@@ -358,23 +361,33 @@ def irondog_validate(
 
 
 def irondog_seeded_distances(
-    physics: str | None, dt: float, episodes: int, seconds: float, seed: int = 0
+    physics: str | None,
+    dt: float,
+    episodes: int,
+    seconds: float,
+    seed: int = 0,
+    open_loop: bool = False,
 ) -> list[dict[str, Any]]:
     """The seeded episodes of the convergence test in irondog: ``BatchSim`` of ``episodes``
     envs on one thread (env i seeded ``seed + i``) with the default config (its command, its
     randomization, ``residual_foot`` mode, joint noise 0.02 rad) at ``task.physics_dt`` = ``dt``,
-    the zero action (the baseline trot) for ``seconds``. Per env: ``seed``, ``distance_m`` (the
+    the zero action (the baseline trot) for ``seconds``. ``open_loop`` runs MuJoCo's version
+    instead (``mujoco_reference.seeded_replays``): ``joint`` mode replaying
+    ``baseline_actions()`` with the heading hold off. Per env: ``seed``, ``distance_m`` (the
     trunk's x travel, up to a termination) and ``fell``."""
     n = round(seconds / mjr.CONTROL_DT)
     config = {**engine_config(physics), DT_KEY: dt, "task.max_episode_steps": n + 10}
+    if open_loop:
+        config["task.commands.heading_stiffness"] = 0.0
+    mode = "joint" if open_loop else "residual_foot"
     robot = irondog.make_robot(config)
-    sim = _native.BatchSim(robot, episodes, num_threads=1, joint_noise=JOINT_NOISE)
+    sim = _native.BatchSim(robot, episodes, mode, num_threads=1, joint_noise=JOINT_NOISE)
     sim.reset(seed)
     zero = np.zeros((episodes, 12), dtype=np.float32)
     distance = np.zeros(episodes)
     done = np.zeros(episodes, dtype=bool)
     for _ in range(n):
-        _, _, terminated, _, unstable = sim.step(zero)
+        _, _, terminated, _, unstable = sim.step(sim.baseline_actions() if open_loop else zero)
         distance = np.where(done, distance, sim.distance.astype(np.float64))
         done |= terminated | unstable
     return [
@@ -485,6 +498,14 @@ def validate_engine(args: Args, physics: str | None) -> dict[str, Any]:
             (dt, irondog_seeded_distances(physics, dt, n_eps, seconds, args.seed)) for dt in ladder
         ]
     conv = {**convergence(eps, tol), "seconds": seconds}
+    out: dict[str, Any] = {"convergence": conv}
+    if physics is not None:
+        # MuJoCo's test (open loop, no heading hold) on irondog too: reported, not gating.
+        loop = [
+            (dt, irondog_seeded_distances(physics, dt, n_eps, seconds, args.seed, True))
+            for dt in ladder
+        ]
+        out["open_loop_convergence"] = {**convergence(loop, tol), "seconds": seconds}
     ladders = []
     for settle in args.settle_s:
         if physics is None:
@@ -492,7 +513,7 @@ def validate_engine(args: Args, physics: str | None) -> dict[str, Any]:
         else:
             raw = [irondog_validate(dt, settle, engine_config(physics)) for dt in ladder]
         ladders.append(ladder_result(settle, [with_convergence(r, conv) for r in raw]))
-    return {"ladders": ladders, "convergence": conv}
+    return {"ladders": ladders, **out}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -1124,16 +1145,24 @@ def report(out: dict[str, Any]) -> str:
         )
     lines += [
         "",
-        "| engine | dt | seeded mean 5 s distance (m) | vs first rung | falls | converged |",
-        "|---|---|---|---|---|---|",
+        "| engine | dt | env episodes: mean distance (m) | vs first rung | falls "
+        "| converged (the ladder's test) | open-loop replays: mean (m) | vs first rung | falls |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for engine in (*out["physics_engines"], "mujoco"):
-        for r in out["validation"][engine]["convergence"]["rows"]:
-            rel = r["relative_change"]
+        val = out["validation"][engine]
+        loop = val.get("open_loop_convergence", val["convergence"] if engine == "mujoco" else None)
+        for i, r in enumerate(val["convergence"]["rows"]):
+            env = "-" if engine == "mujoco" else f"{r['mean_distance_m']:.3f}"
+            o = None if loop is None else loop["rows"][i]
             lines.append(
-                f"| {engine} | {_ms(r['dt'])} | {r['mean_distance_m']:.3f} "
-                f"| {_pct(rel)} | {r['falls']} "
-                f"| {'yes' if r['converged'] else 'no'} |"
+                f"| {engine} | {_ms(r['dt'])} | {env} | "
+                f"{'-' if engine == 'mujoco' else _pct(r['relative_change'])} "
+                f"| {'-' if engine == 'mujoco' else r['falls']} "
+                f"| {'yes' if r['converged'] else 'no'} "
+                f"| {'-' if o is None else format(o['mean_distance_m'], '.3f')} "
+                f"| {'-' if o is None else _pct(o['relative_change'])} "
+                f"| {'-' if o is None else o['falls']} |"
             )
     lines += [
         "",
