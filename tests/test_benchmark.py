@@ -164,9 +164,20 @@ def test_quick_validation_and_mujoco_comparison(quick: dict[str, Any]) -> None:
         assert ("irondog", e, quick["physics_dt"]) in engines
     assert ("mujoco", None, quick["physics_dt"]) in engines
     vs = quick["ratios"]["irondog_vs_mujoco"]
+    comparisons = ("same_dt", *["validated_dt"] * 2, *["validated_dt_open_loop"] * 2)
     assert [(r["physics"], r["comparison"]) for r in vs] == [
-        (e, c) for e in ENGINES for c in ("same_dt", "validated_dt", "validated_dt")
+        (e, c) for e in ENGINES for c in comparisons
     ]
+    for engine in ENGINES:
+        loop = val[engine]["open_loop_convergence"]["rows"]
+        for v, lad in zip(quick["validated_dt"], val[engine]["ladders"], strict=True):
+            passed = [
+                r["dt"]
+                for r, c in zip(lad["results"], loop, strict=True)
+                if r["stand_trot_ok"] and c["converged"]
+            ]
+            assert v[f"{engine}_open_loop"] == lad["largest_validated_dt_open_loop"]
+            assert lad["largest_validated_dt_open_loop"] == (max(passed) if passed else None)
     for r in vs:
         if r["ratio"] is not None:
             assert r["ratio"] == pytest.approx(
@@ -240,10 +251,11 @@ def test_headline_reads_n64_and_the_smallest_scaling_at_or_above_it() -> None:
     vs = [
         benchmark.versus_mujoco(core, "tree", "same_dt", None, 0.005, 0.005),
         benchmark.versus_mujoco(core, "tree", "validated_dt", 0.5, 0.01, 0.005),
+        benchmark.versus_mujoco(core, "tree", "validated_dt_open_loop", 0.5, 0.005, 0.005),
     ]
     out = {
         "physics_engines": ["tree"],
-        "validated_dt": [{"settle_s": 0.5, "tree": 0.01, "mujoco": 0.005}],
+        "validated_dt": [{"settle_s": 0.5, "tree": 0.01, "mujoco": 0.005, "tree_open_loop": 0.005}],
         "ratios": {"threads": threads, "api_vs_bare": api, "irondog_vs_mujoco": vs},
         "throughput": rows,
         "api_decomposition": [{"physics": "tree", "num_envs": 64, "python_overhead": 0.04}],
@@ -253,6 +265,8 @@ def test_headline_reads_n64_and_the_smallest_scaling_at_or_above_it() -> None:
     assert e["tree"]["thread_scaling"] == pytest.approx(1.7)  # N = 256, not N = 16's 0.5
     assert e["tree"]["vs_mujoco_validated_dt"] == pytest.approx(100.0 / 30.0)
     assert e["tree"]["vs_mujoco_same_dt"] == pytest.approx(2.0)
+    assert e["tree"]["validated_dt_open_loop"] == 0.005
+    assert e["tree"]["vs_mujoco_validated_dt_open_loop"] == pytest.approx(2.0)
     assert e["tree"]["api_wall_overhead"] == pytest.approx(19.0 / 18.0 - 1.0)
     met = {b["bar"]: b["met"] for b in benchmark.bars(e, ["tree"])}
     assert list(met.values()) == [True, True, False, True, False]

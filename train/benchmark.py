@@ -69,7 +69,8 @@ JSON keys (stable; rows of irondog runners carry ``physics``, the engine):
   ``api_vs_bare`` rows ``{physics, path ("api" | "sb3"), num_envs, num_threads, ratio, overhead,
   cpu_overhead}`` (ratio = the path's steps/s over bare steps/s; overhead = bare/path − 1;
   cpu_overhead the same per CPU second); ``irondog_vs_mujoco`` rows ``{physics, comparison
-  ("same_dt" | "validated_dt"), settle_s (None for same_dt), irondog_dt, mujoco_dt,
+  ("same_dt" | "validated_dt" | "validated_dt_open_loop"), settle_s (None for same_dt),
+  irondog_dt, mujoco_dt,
   irondog_sim_s_per_wall_s, mujoco_sim_s_per_wall_s, ratio, irondog_sim_s_per_cpu_s,
   mujoco_sim_s_per_cpu_s, cpu_ratio}`` (per core; ratio = irondog / MuJoCo; None where an engine
   has no validated dt).
@@ -78,23 +79,26 @@ JSON keys (stable; rows of irondog runners carry ``physics``, the engine):
   native calls and outside them (python_overhead = outside / inside), from the same calls.
 * ``validation``: ``{dt_key, <engine>: {ladders, convergence, open_loop_convergence},
   mujoco: {ladders, convergence}, irondog: {dt_key, …} (the first engine's)}``; each ladder
-  ``{settle_s,
-  largest_validated_dt, results}``, each result the keys of
+  ``{settle_s, largest_validated_dt, largest_validated_dt_open_loop, results}``, each result
+  the keys of
   ``mujoco_reference.validate_control_rate`` plus ``stand_trot_ok``, ``converged``,
   ``seeded_mean_distance_m``, ``seeded_relative_change`` and ``ok`` (all three); each
   convergence ``{reference_dt, tolerance, episodes, seconds, rows}``, rows ``{dt,
   mean_distance_m, distances_m, falls, relative_change, converged}``;
   ``open_loop_convergence`` is MuJoCo's version of the test run on irondog (``joint`` mode,
   ``baseline_actions()``, no heading hold), reported beside it and not gating.
-* ``validated_dt``: rows ``{settle_s, irondog (the first engine), <engine>…, mujoco}`` (s, None
-  if no rung passes).
+* ``validated_dt``: rows ``{settle_s, irondog (the first engine), <engine>…, mujoco,
+  <engine>_open_loop…}`` (s, None if no rung passes); ``<engine>_open_loop`` is the largest
+  rung that stands, trots and passes MuJoCo's open-loop test (``largest_validated_dt_open_loop``
+  of the ladder), reported with its own ``validated_dt_open_loop`` comparison, not a bar.
 * ``per_core``: rows ``{engine ("irondog" | "mujoco"), physics (None for MuJoCo), dt,
   sim_s_per_wall_s (median), sim_s_per_wall_s_windows, sim_s_per_cpu_s (median)}``.
 * ``real_time_factor``: ``{irondog_api_best, irondog_bare_best, irondog_per_core,
   mujoco_per_core_same_dt}`` (the first engine).
 * ``engines``: by engine (``tree``, ``rapier``, ``mujoco``) the headline: ``validated_dt``,
   ``settle_s``, ``sim_s_per_wall_s_validated_dt``, ``sim_s_per_wall_s_same_dt``, and for
-  irondog's engines ``vs_mujoco_validated_dt``, ``vs_mujoco_same_dt``, ``api_env_steps_per_s``
+  irondog's engines ``vs_mujoco_validated_dt``, ``vs_mujoco_same_dt``,
+  ``validated_dt_open_loop``, ``vs_mujoco_validated_dt_open_loop``, ``api_env_steps_per_s``
   and ``bare_env_steps_per_s`` (N = ``HEADLINE_N``, 1 thread), ``api_overhead`` (the
   decomposition's python_overhead at that N), ``api_wall_overhead``, ``thread_scaling`` (the
   API's 2-vs-1 ratio, the smallest over N ≥ ``HEADLINE_N``), each None if not measured.
@@ -512,7 +516,16 @@ def validate_engine(args: Args, physics: str | None) -> dict[str, Any]:
             raw = [mjr.validate_control_rate(dt, settle=settle) for dt in ladder]
         else:
             raw = [irondog_validate(dt, settle, engine_config(physics)) for dt in ladder]
-        ladders.append(ladder_result(settle, [with_convergence(r, conv) for r in raw]))
+        lad = ladder_result(settle, [with_convergence(r, conv) for r in raw])
+        # The largest dt that also passes MuJoCo's open-loop test (MuJoCo: its own).
+        loop = out.get("open_loop_convergence", conv)["rows"]
+        passed = [
+            r["dt"]
+            for r, c in zip(lad["results"], loop, strict=True)
+            if r["stand_trot_ok"] and c["converged"]
+        ]
+        lad["largest_validated_dt_open_loop"] = max(passed) if passed else None
+        ladders.append(lad)
     return {"ladders": ladders, **out}
 
 
@@ -915,7 +928,8 @@ def headline(out: dict[str, Any], settle: float) -> dict[str, dict[str, Any]]:
     for p in out["physics_engines"]:
         same = _find(vs, physics=p, comparison="same_dt")
         valid = _find(vs, physics=p, comparison="validated_dt", settle_s=settle)
-        assert same is not None and valid is not None
+        loop = _find(vs, physics=p, comparison="validated_dt_open_loop", settle_s=settle)
+        assert same is not None and valid is not None and loop is not None
         api = _find(out["throughput"], physics=p, path="api", num_envs=HEADLINE_N, num_threads=1)
         bare = _find(out["throughput"], physics=p, path="bare", num_envs=HEADLINE_N, num_threads=1)
         dec = _find(out["api_decomposition"], physics=p, num_envs=HEADLINE_N)
@@ -937,6 +951,8 @@ def headline(out: dict[str, Any], settle: float) -> dict[str, dict[str, Any]]:
             "sim_s_per_wall_s_same_dt": same["irondog_sim_s_per_wall_s"],
             "vs_mujoco_validated_dt": valid["ratio"],
             "vs_mujoco_same_dt": same["ratio"],
+            "validated_dt_open_loop": v[f"{p}_open_loop"],
+            "vs_mujoco_validated_dt_open_loop": loop["ratio"],
             "api_env_steps_per_s": None if api is None else api["env_steps_per_s"],
             "bare_env_steps_per_s": None if bare is None else bare["env_steps_per_s"],
             "api_overhead": None if dec is None else dec["python_overhead"],
@@ -987,6 +1003,9 @@ def run(args: Args) -> dict[str, Any]:
         row: dict[str, Any] = {"settle_s": settle}
         for name in ("irondog", *args.physics, "mujoco"):
             row[name] = validation[name]["ladders"][i]["largest_validated_dt"]
+        for name in args.physics:
+            lad = validation[name]["ladders"][i]
+            row[f"{name}_open_loop"] = lad["largest_validated_dt_open_loop"]
         validated.append(row)
     print(report_validation(validation, (*args.physics, "mujoco"), args.settle_s), flush=True)
 
@@ -999,8 +1018,7 @@ def run(args: Args) -> dict[str, Any]:
     mujoco_dts = {physics_dt}
     for v in validated:
         for p in args.physics:
-            if v[p] is not None:
-                irondog_dts[p].add(v[p])
+            irondog_dts[p] |= {d for d in (v[p], v[f"{p}_open_loop"]) if d is not None}
         if v["mujoco"] is not None:
             mujoco_dts.add(v["mujoco"])
     print("per core (1 thread each, interleaved, median)", flush=True)
@@ -1018,6 +1036,12 @@ def run(args: Args) -> dict[str, Any]:
         vs.append(versus_mujoco(core, p, "same_dt", None, physics_dt, physics_dt))
         vs += [
             versus_mujoco(core, p, "validated_dt", v["settle_s"], v[p], v["mujoco"])
+            for v in validated
+        ]
+        vs += [
+            versus_mujoco(
+                core, p, "validated_dt_open_loop", v["settle_s"], v[f"{p}_open_loop"], v["mujoco"]
+            )
             for v in validated
         ]
 
@@ -1182,16 +1206,18 @@ def report(out: dict[str, Any]) -> str:
         "",
         f"headline (validated dt after a {e['mujoco']['settle_s']:g} s landing; N = {HEADLINE_N}, "
         "1 thread; per core: sim s per wall s):",
-        "| engine | validated dt | per core there | vs MuJoCo | per core at "
-        f"{out['physics_dt'] * 1e3:g} ms | vs MuJoCo | API env steps/s | bare env steps/s "
-        "| API overhead | 2 vs 1 threads |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| engine | validated dt | per core there | vs MuJoCo | validated dt, open-loop test "
+        f"| vs MuJoCo | per core at {out['physics_dt'] * 1e3:g} ms | vs MuJoCo | API env steps/s "
+        "| bare env steps/s | API overhead | 2 vs 1 threads |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for engine, h in e.items():
+        loop_dt = h.get("validated_dt_open_loop", h["validated_dt"])
         lines.append(
             f"| {engine} | {_ms(h['validated_dt'])} "
             f"| {_num(h['sim_s_per_wall_s_validated_dt'], '.1f')} "
             f"| {_num(h.get('vs_mujoco_validated_dt'), '.2f')} "
+            f"| {_ms(loop_dt)} | {_num(h.get('vs_mujoco_validated_dt_open_loop'), '.2f')} "
             f"| {_num(h['sim_s_per_wall_s_same_dt'], '.1f')} "
             f"| {_num(h.get('vs_mujoco_same_dt'), '.2f')} "
             f"| {_num(h.get('api_env_steps_per_s'), '.0f')} "
@@ -1202,7 +1228,9 @@ def report(out: dict[str, Any]) -> str:
     lines += ["", "| bar | engine | value | target | met |", "|---|---|---|---|---|"]
     for b in out["bars"]:
         lines.append(
-            f"| {b['bar']} | {b['physics']} | {_num(b['value'], '.3g')} | {b['target']:g} "
+            f"| {b['bar']} | {b['physics']} "
+            f"| {_num(b['value'], '.0f' if abs(b['value'] or 0) >= 1000 else '.3g')} "
+            f"| {b['target']:g} "
             f"| {'yes' if b['met'] else 'NO'} |"
         )
     rtf = out["real_time_factor"]
