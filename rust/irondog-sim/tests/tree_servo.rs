@@ -54,9 +54,10 @@ fn stepper(t: TreeModel, robot: &RobotModel, dt: f64, q: &[f64; NQ]) -> TreeStep
 }
 
 /// The implicit step solves M·(v⁺ − v)/dt = −(C·v + g) + Σ aᵢ·τᵢ⁺ with the unmodified M and
-/// each servo's end-of-step torque τ⁺ = kp·(e − dt·θ̇⁺) − kd·θ̇⁺ (θ̇⁺ = aᵀ·v⁺), in the air.
+/// each servo's torque τ⁺ = kp·(e − ½·dt·θ̇⁺) − kd·θ̇⁺ (θ̇⁺ = aᵀ·v⁺: the spring at the step's
+/// midpoint, the damping at its end), in the air.
 #[test]
-fn the_implicit_step_applies_the_end_of_step_pd_torque() {
+fn the_implicit_step_applies_the_midpoint_spring_and_end_of_step_damping() {
     let robot = RobotModel::default();
     let t = build(&robot, &TreeParams::from_world(&WorldParams::new(&robot)));
     let mut q = t.standing_q(&robot, 1.0);
@@ -92,7 +93,7 @@ fn the_implicit_step_applies_the_end_of_step_pd_torque() {
     let p = servo_params(&robot);
     let tau: [f64; 12] = std::array::from_fn(|j| {
         let w = st_plus.speed[j];
-        p.kp * (targets[j] - st.angle[j] - dt * w) - p.kd * w
+        p.kp * (targets[j] - st.angle[j] - 0.5 * dt * w) - p.kd * w
     });
     let got = sv.torques(&vp);
     let terr = (0..12).map(|j| (got[j] - tau[j]).abs()).fold(0.0, f64::max);

@@ -18,19 +18,26 @@
 //!
 //! # Implicit PD (unsaturated servos)
 //! The stepper solves M·(v⁺ − v) = dt·(f + Σ aᵢ·τᵢ⁺) + Jᵀ·λ and moves θ⁺ = θ + dt·θ̇⁺. Take the
-//! PD torque at the end of the step, with aᵢ frozen at the start: θ̇⁺ = aᵀ·v⁺ and
-//! e(θ⁺) = e − κ·dt·θ̇⁺, where κ = de/d(−θ) is 1 outside the deadband and 0 inside it. With
-//! k = κ·kp:
+//! damping at the end-of-step speed and the spring at the step's midpoint, with aᵢ frozen at the
+//! start: θ̇⁺ = aᵀ·v⁺ and e(θ + ½·dt·θ̇⁺) = e − ½·κ·dt·θ̇⁺, where κ = de/d(−θ) is 1 outside the
+//! deadband and 0 inside it. With k = κ·kp and c = kd + ½·k·dt:
 //! ```text
-//! τ⁺ = kp·e − kd·θ̇⁺ − k·dt·θ̇⁺ = kp·e − (kd + k·dt)·aᵀ·(v + dt·v̇),   v̇ = (v⁺ − v)/dt
-//! (M + Σ (kd·dt + k·dt²)·a·aᵀ)·v̇ = f + Σ a·(kp·e − (kd + k·dt)·θ̇) + Jᵀ·λ/dt
+//! τ⁺ = kp·e − kd·θ̇⁺ − ½·k·dt·θ̇⁺ = kp·e − c·aᵀ·(v + dt·v̇),   v̇ = (v⁺ − v)/dt
+//! (M + Σ c·dt·a·aᵀ)·v̇ = f + Σ a·(kp·e − c·θ̇) + Jᵀ·λ/dt
 //! ```
-//! So [`TreeServos::load`] adds (kd·dt + k·dt²)·a·aᵀ to the mass matrix (a diagonal entry for a
-//! coxa or femur servo, the (femur, knee) block for a tibia servo: inside the tree's sparsity,
-//! no fill-in) and the generalized force a·(kp·e − (kd + k·dt)·θ̇) to the right-hand side, both
-//! from the current position error and speed. The contact solve uses the same modified matrix,
-//! so the impulses see the servo's implicit stiffness. For one joint of inertia I this is
-//! backward Euler on the PD: stable for every dt, with an error O(dt).
+//! So [`TreeServos::load`] adds c·dt·a·aᵀ to the mass matrix (a diagonal entry for a coxa or
+//! femur servo, the (femur, knee) block for a tibia servo: inside the tree's sparsity, no
+//! fill-in) and the generalized force a·(kp·e − c·θ̇) to the right-hand side, both from the
+//! current position error and speed. The contact solve uses the same modified matrix, so the
+//! impulses see the servo's implicit stiffness.
+//!
+//! For one joint of inertia I, with h = ω·dt (ω² = kp/I) and no damping, a step maps (θ, θ̇) by
+//! a matrix of determinant 1/(1 + h²/2) and trace (2 − h²/2)/(1 + h²/2): stable for every dt,
+//! with an error O(dt). Taking the spring at the end of the step instead (backward Euler, the
+//! damping kd + k·dt) is as stable but damps twice as much (determinant 1/(1 + h²)); at 10 ms,
+//! kp·dt = 1 N·m·s/rad tripled the servo's damping and the seeded mean 5 s trot distance moved
+//! −6.2% from its 1 ms value, against −3.4% with the midpoint spring (32 seeded episodes,
+//! `tests/tree_env.rs`).
 //!
 //! A servo is integrated implicitly when its start-of-step torque kp·e − kd·θ̇ lies within its
 //! torque–speed bounds ([`ServoBank::torque_split`]); otherwise it applies the explicit clamped
@@ -140,7 +147,7 @@ pub struct TreeServos {
     tau0: [f64; NJ],
     /// Per servo, its generalized force's magnitude in the right-hand side, τ₀ − c·θ̇ (N·m).
     force: [f64; NJ],
-    /// Per servo, the implicit damping c = kd + k·dt (N·m·s/rad); 0 if explicit.
+    /// Per servo, the implicit damping c = kd + ½·k·dt (N·m·s/rad); 0 if explicit.
     damping: [f64; NJ],
 }
 
@@ -261,7 +268,7 @@ impl TreeServos {
                         } else {
                             0.0
                         };
-                        (kp_e, kd + k * dt)
+                        (kp_e, kd + 0.5 * k * dt)
                     }
                     Some((t, false)) => (t, 0.0),
                     None => (0.0, 0.0),
@@ -280,7 +287,7 @@ impl TreeServos {
             rhs[c] += t[0];
             rhs[f] += t[1] - s * t[2];
             rhs[k] += t[2] / r;
-            // (kd·dt + k·dt²)·a·aᵀ = dt·c·a·aᵀ per servo.
+            // c·dt·a·aᵀ = (kd·dt + ½·k·dt²)·a·aᵀ per servo.
             let d = &self.damping[i..i + 3];
             h[c][c] += dt * d[0];
             h[f][f] += dt * (d[1] + d[2]);
