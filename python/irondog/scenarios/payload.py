@@ -44,9 +44,7 @@ def _batch(
     payload: float, gait: str, n: int, steps: int, seed: int, physics: str | None
 ) -> dict[str, Any]:
     base = float(tomllib.loads(irondog.make_robot().config_toml())["trunk"]["mass"])
-    robot = scenario_robot(
-        {"trunk.mass": base + payload, "task.max_episode_steps": steps}, physics
-    )
+    robot = scenario_robot({"trunk.mass": base + payload, "task.max_episode_steps": steps}, physics)
     stall = _stall(robot)
     sim = _native.BatchSim(robot, n, gait=gait, num_threads=1)
     sim.reset(seed)
