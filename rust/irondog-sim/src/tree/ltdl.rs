@@ -5,10 +5,11 @@
 //! branch-induced sparsity of M, the factorisation touches only the entries (i, j) with j an
 //! ancestor of i: no fill-in, no pivoting, in place, no heap.
 //!
-//! The solve has a fast path for the robot's own λ ([`FLOATING_LEGS`]: the six trunk DoFs as a
-//! chain, then four chains of three joints on the last trunk DoF): the same sums, unrolled with
-//! fixed indices (99 entries of L each way and 18 multiplications by 1/D), in place of following
-//! λ entry by entry. Any other λ takes the general path.
+//! The factorisation and the solve have a fast path for the robot's own λ ([`FLOATING_LEGS`]:
+//! the six trunk DoFs as a chain, then four chains of three joints on the last trunk DoF): the
+//! same operations with each row's ancestors as constants (the factors are the general path's,
+//! bit for bit; the solve sums its 99 entries of L each way in another order and multiplies by a
+//! stored 1/D), in place of following λ entry by entry. Any other λ takes the general path.
 
 use super::model::{BASE_DOFS, GenMat, GenVec, NV};
 use crate::error::{Error, Result};
@@ -41,7 +42,7 @@ pub struct Ltdl {
     pub parent: [Option<usize>; NV],
     /// 1/D.
     inv_d: GenVec,
-    /// Whether `parent` is [`FLOATING_LEGS`] (the fast solve).
+    /// Whether `parent` is [`FLOATING_LEGS`] (the fast paths).
     floating_legs: bool,
 }
 
@@ -51,30 +52,17 @@ impl Ltdl {
     /// definite).
     pub fn factor(m: &GenMat, parent: &[Option<usize>; NV]) -> Result<Ltdl> {
         let mut h = *m;
-        for k in (0..NV).rev() {
-            let hkk = h[k][k];
-            if !(hkk.is_finite() && hkk > 0.0) {
-                return Err(Error::Unstable {
-                    message: format!("mass matrix pivot {k} is {hkk}, not positive"),
-                });
-            }
-            let mut i = parent[k];
-            while let Some(ii) = i {
-                let a = h[k][ii] / hkk;
-                let mut j = Some(ii);
-                while let Some(jj) = j {
-                    h[ii][jj] -= a * h[k][jj];
-                    j = parent[jj];
-                }
-                h[k][ii] = a;
-                i = parent[ii];
-            }
+        let floating_legs = *parent == FLOATING_LEGS;
+        if floating_legs {
+            factor_floating_legs(&mut h)?;
+        } else {
+            factor_general(&mut h, parent)?;
         }
         Ok(Ltdl {
             inv_d: std::array::from_fn(|i| 1.0 / h[i][i]),
             l: h,
             parent: *parent,
-            floating_legs: *parent == FLOATING_LEGS,
+            floating_legs,
         })
     }
 
@@ -160,4 +148,69 @@ impl Ltdl {
         }
         x
     }
+}
+
+fn pivot_error(k: usize, hkk: f64) -> Error {
+    Error::Unstable {
+        message: format!("mass matrix pivot {k} is {hkk}, not positive"),
+    }
+}
+
+/// Table 6.3 in place along any λ.
+fn factor_general(h: &mut GenMat, parent: &[Option<usize>; NV]) -> Result<()> {
+    for k in (0..NV).rev() {
+        let hkk = h[k][k];
+        if !(hkk.is_finite() && hkk > 0.0) {
+            return Err(pivot_error(k, hkk));
+        }
+        let mut i = parent[k];
+        while let Some(ii) = i {
+            let a = h[k][ii] / hkk;
+            let mut j = Some(ii);
+            while let Some(jj) = j {
+                h[ii][jj] -= a * h[k][jj];
+                j = parent[jj];
+            }
+            h[k][ii] = a;
+            i = parent[ii];
+        }
+    }
+    Ok(())
+}
+
+/// Row k's step of table 6.3 when its ancestors are `anc` (nearest first; the ancestors of
+/// `anc[m]` are `anc[m + 1..]`, as on a chain).
+#[inline(always)]
+fn eliminate<const A: usize>(h: &mut GenMat, k: usize, anc: [usize; A]) -> Result<()> {
+    let hkk = h[k][k];
+    if !(hkk.is_finite() && hkk > 0.0) {
+        return Err(pivot_error(k, hkk));
+    }
+    for m in 0..A {
+        let i = anc[m];
+        let a = h[k][i] / hkk;
+        for &j in &anc[m..] {
+            h[i][j] -= a * h[k][j];
+        }
+        h[k][i] = a;
+    }
+    Ok(())
+}
+
+/// Table 6.3 for λ = [`FLOATING_LEGS`], rows in the same order (the legs from the last, each
+/// knee, femur, coxa; then the trunk), with each row's ancestors as constants.
+fn factor_floating_legs(h: &mut GenMat) -> Result<()> {
+    const T: usize = BASE_DOFS;
+    for leg in (0..4).rev() {
+        let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
+        eliminate(h, k, [f, c, 5, 4, 3, 2, 1, 0])?;
+        eliminate(h, f, [c, 5, 4, 3, 2, 1, 0])?;
+        eliminate(h, c, [5, 4, 3, 2, 1, 0])?;
+    }
+    eliminate(h, 5, [4, 3, 2, 1, 0])?;
+    eliminate(h, 4, [3, 2, 1, 0])?;
+    eliminate(h, 3, [2, 1, 0])?;
+    eliminate(h, 2, [1, 0])?;
+    eliminate(h, 1, [0])?;
+    eliminate(h, 0, [])
 }
