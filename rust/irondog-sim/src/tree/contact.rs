@@ -1,41 +1,59 @@
-//! Foot contacts of the tree against an analytic ground plane: detection of the four foot
-//! spheres, each active foot's contact Jacobian (normal and two tangents) from the tree's
-//! kinematics, the Delassus operator A = J·M⁻¹·Jᵀ, and its projected Gauss–Seidel solve with
-//! a Coulomb friction disc.
+//! The tree's contacts and joint limits in one velocity-level solve: the foot spheres and the
+//! link boxes against the ground ([`TreeGround`]: planes, the tilting platform, the
+//! heightfield), and the twelve joints' limits, as unilateral constraints on the Delassus
+//! operator A = J·M⁻¹·Jᵀ, solved by projected Gauss–Seidel with a Coulomb friction disc.
 //!
 //! # Formulation
 //! - Velocity level, impulses over one step. For the free velocity v* (no contact forces) the
-//!   post-step velocity is v⁺ = v* + M⁻¹·Jᵀ·λ, and each active foot's contact-point velocity
-//!   u = J·v⁺ = J·v* + A·λ must satisfy, with d the signed gap (m, negative in penetration):
-//!   u_n ≥ −b, λ_n ≥ 0, (u_n + b)·λ_n = 0, and the tangential impulse λ_t is the most
+//!   post-step velocity is v⁺ = v* + M⁻¹·Jᵀ·λ. Each contact's velocity relative to the ground's
+//!   surface, u = J·v⁺ − v_s (v_s = ω × p on the tilting platform, else 0), and each limit's
+//!   joint rate must satisfy, with d the signed gap (m or rad, negative in penetration):
+//!   u_n ≥ −b, λ_n ≥ 0, (u_n + b)·λ_n = 0. A contact's tangential impulse λ_t is the most
 //!   dissipative one within the Coulomb disc |λ_t| ≤ μ·λ_n: it stops the slip if it can, and
 //!   otherwise lies on the disc's edge opposite to the slip velocity (maximal dissipation).
-//! - Position correction (Baumgarte): b = d/dt for a foot still above the plane (a speculative
-//!   contact: it may close the gap in this step but not overshoot it) and b = β·d/dt in
-//!   penetration ([`ContactParams::baumgarte`], default 0.2 of the depth removed per step). A
-//!   foot is active when d < [`ContactParams::margin`]; a speculative contact gets an impulse
-//!   only if it would cross the plane within the step.
-//! - Contact point: the point of the tibia at the sphere's lowest point along the plane normal,
-//!   c − r·n (c the foot sphere's centre, [`crate::tree::TreeModel::foot`]). Tangents: t₁ is
-//!   the world x axis projected on the plane, t₂ = n × t₁.
-//! - Solve: projected block Gauss–Seidel over the active feet in `LEG_NAMES` order (fixed): the
-//!   normal row with its diagonal, clipped at 0; then the 2×2 tangential block as the small
-//!   quadratic programme over the disc (exactly, by its secular equation). It
-//!   stops when no impulse changes by more than [`ContactParams::tolerance`] (N·s) in a sweep,
-//!   or after [`ContactParams::max_iterations`] sweeps. A foot active in the previous step
-//!   starts from its previous impulse (warm start). Everything is fixed-size: no heap.
+//!   Limits are frictionless (one row).
+//! - Position correction (Baumgarte): b = d/dt while the gap is open (a speculative constraint:
+//!   it may close the gap in this step but not overshoot it) and b = β·d/dt in penetration
+//!   ([`ContactParams::baumgarte`], default 0.2 of the depth removed per step). A contact is
+//!   active when d < [`ContactParams::margin`], a limit when d − dt·(its closing speed at the
+//!   free velocity) < [`ContactParams::limit_margin`] (a fast joint can't jump over it).
+//! - Shapes (those of the rapier world): each foot sphere (centre [`crate::tree::TreeModel::foot`],
+//!   touching at c − r·n), and the boxes of the trunk, the femurs and the tibias
+//!   ([`LinkBox`], each box's corners as contact points). At most [`MAX_LINK_POINTS`] corners
+//!   enter a solve, the deepest (ties in body and corner order); the others are counted in
+//!   [`Contacts::dropped`]. Tangents: t₁ is the world x axis projected on the contact plane,
+//!   t₂ = n × t₁.
+//! - Limits: `RobotModel::joint_limits`, the numbers the rapier world gives its revolute joints
+//!   (the femur's mirrored on the right legs, the knee the URDF knee angle), in the tree's joint
+//!   coordinates, which are the rapier joints' angles.
+//! - Solve: projected block Gauss–Seidel in a fixed order: the feet (`LEG_NAMES` order), the
+//!   link points, then the limits. A contact's normal row is clipped at 0, then its 2×2
+//!   tangential block is the small quadratic programme over the disc (exactly, by its secular
+//!   equation); a limit's row is clipped at 0. It stops when no impulse changes by more than
+//!   [`ContactParams::tolerance`] (N·s, N·m·s) in a sweep, or after
+//!   [`ContactParams::max_iterations`] sweeps. A constraint active in the previous step starts
+//!   from its previous impulse (warm start). Everything is fixed-size: no heap.
 
+use super::ground::{GroundContact, TreeGround};
 use super::kinematics::Kinematics;
 use super::ltdl::Ltdl;
-use super::model::{BASE_DOFS, GenVec, NV, TreeModel};
+use super::model::{BASE_DOFS, GenVec, NB, NJ, NV, TreeModel};
 use super::spatial::Vec3;
 use crate::error::{Error, Result};
 use irondog_core::robot::RobotModel;
 
 /// The number of feet.
 pub const FEET: usize = 4;
-/// The most contact rows: 3 per foot.
-pub const MAX_ROWS: usize = 3 * FEET;
+/// The number of link boxes: the trunk's, then each leg's femur and tibia.
+pub const BOXES: usize = 9;
+/// The most link-box corners in one solve.
+pub const MAX_LINK_POINTS: usize = 8;
+/// The most contacts in one solve: the feet and the link points.
+pub const MAX_CONTACTS: usize = FEET + MAX_LINK_POINTS;
+/// The most constraint rows: 3 per contact, 1 per joint limit.
+pub const MAX_ROWS: usize = 3 * MAX_CONTACTS + NJ;
+/// The warm-start slots: the feet, every box corner, both limits of every joint.
+const SLOTS: usize = FEET + 8 * BOXES + 2 * NJ;
 
 /// An infinite ground plane through `point` with unit upward `normal` (world frame).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -93,13 +111,72 @@ impl Plane {
     /// The two unit tangents (t₁, t₂): t₁ is the world x axis projected on the plane (the world
     /// y axis if the normal is along x), t₂ = n × t₁.
     pub fn tangents(&self) -> (Vec3, Vec3) {
-        let n = self.normal;
-        let mut t1 = Vec3::x() - n * n.x;
-        if t1.norm() < 1e-6 {
-            t1 = Vec3::y() - n * n.y;
+        tangents(&self.normal)
+    }
+}
+
+/// The two unit tangents (t₁, t₂) of the unit normal `n`: t₁ is the world x axis projected on
+/// the plane normal to `n` (the world y axis if `n` is along x), t₂ = n × t₁.
+pub fn tangents(n: &Vec3) -> (Vec3, Vec3) {
+    let mut t1 = Vec3::x() - n * n.x;
+    if t1.norm() < 1e-6 {
+        t1 = Vec3::y() - n * n.y;
+    }
+    let t1 = t1.normalize();
+    (t1, n.cross(&t1))
+}
+
+/// A link's collision box, fixed to body `body`: centre and half extents in the body's frame
+/// (m), its edges along the body's axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkBox {
+    /// The body (0 the trunk; 3·leg + 2 a femur, 3·leg + 3 a tibia).
+    pub body: usize,
+    /// The centre in the body's frame (m).
+    pub centre: Vec3,
+    /// The half extents (m).
+    pub half: Vec3,
+}
+
+impl LinkBox {
+    /// The rapier world's link boxes of `model`: the trunk box (`trunk.length`, `width`,
+    /// `height`) at the trunk origin, and each leg's femur bar (`femur.width`, `thickness`,
+    /// the femur length) and tibia bar (`tibia.width`, `thickness`, the tibia length less one
+    /// foot diameter), hanging down their bodies' −z from the joint.
+    pub fn of_model(model: &RobotModel) -> [LinkBox; BOXES] {
+        let c = &model.config;
+        let t = &c.trunk;
+        let bar = |body: usize, w: f64, th: f64, l: f64| LinkBox {
+            body,
+            centre: Vec3::new(0.0, 0.0, -l / 2.0),
+            half: Vec3::new(w / 2.0, th / 2.0, l / 2.0),
+        };
+        let mut out = [LinkBox {
+            body: 0,
+            centre: Vec3::zeros(),
+            half: Vec3::new(t.length / 2.0, t.width / 2.0, t.height / 2.0),
+        }; BOXES];
+        for leg in 0..FEET {
+            out[1 + 2 * leg] = bar(
+                3 * leg + 2,
+                c.femur.width,
+                c.femur.thickness,
+                c.femur.length,
+            );
+            out[2 + 2 * leg] = bar(
+                3 * leg + 3,
+                c.tibia.width,
+                c.tibia.thickness,
+                c.tibia.length - 2.0 * c.legs.foot_radius,
+            );
         }
-        let t1 = t1.normalize();
-        (t1, n.cross(&t1))
+        out
+    }
+
+    /// Corner `k` (0..8) in the body's frame: the signs of its offsets are k's bits.
+    pub fn corner(&self, k: usize) -> Vec3 {
+        let s = |bit: usize| if k >> bit & 1 == 1 { 1.0 } else { -1.0 };
+        self.centre + Vec3::new(s(0) * self.half.x, s(1) * self.half.y, s(2) * self.half.z)
     }
 }
 
@@ -112,70 +189,143 @@ pub struct ContactParams {
     pub friction: f64,
     /// The fraction of a penetration removed per step (Baumgarte β, in (0, 1]); default 0.2.
     pub baumgarte: f64,
-    /// A foot whose gap is below this (m) is a contact (speculative while positive); default
+    /// A contact whose gap is below this (m) is active (speculative while positive); default
     /// 0.005.
     pub margin: f64,
+    /// A contact or link within this gap (m) touches ([`Contacts::link_contact`]); default
+    /// `world::CONTACT_TOLERANCE` (0.001), the rapier world's foot-contact distance.
+    pub touch_distance: f64,
     /// The most Gauss–Seidel sweeps per step; default 100.
     pub max_iterations: usize,
     /// The sweep stops once no impulse changes by more than this (N·s); default 1e-10.
     pub tolerance: f64,
+    /// The link boxes against the ground; default [`LinkBox::of_model`].
+    pub boxes: [LinkBox; BOXES],
+    /// Whether the link boxes collide with the ground; default true (as the rapier world).
+    pub link_collisions: bool,
+    /// Each joint's [lower, upper] limit (rad, `JOINT_NAMES` order); default
+    /// `RobotModel::joint_limits` (the config's `[limits]`).
+    pub limits: [[f64; 2]; NJ],
+    /// Whether the joint limits are constraints; default true (as the rapier world).
+    pub joint_limits: bool,
+    /// A limit whose gap is below this (rad) is active (speculative while positive); default
+    /// 0.02.
+    pub limit_margin: f64,
 }
 
 impl ContactParams {
-    /// The defaults, with the foot radius of `model`.
+    /// The defaults, with the foot radius, link boxes and joint limits of `model`.
     pub fn new(model: &RobotModel) -> ContactParams {
         ContactParams {
             foot_radius: model.config.legs.foot_radius,
             friction: 1.0,
             baumgarte: 0.2,
             margin: 0.005,
+            touch_distance: crate::params::CONTACT_TOLERANCE,
             max_iterations: 100,
             tolerance: 1e-10,
+            boxes: LinkBox::of_model(model),
+            link_collisions: true,
+            limits: std::array::from_fn(|j| {
+                model.joint_limits(irondog_core::names::Leg::ALL[j / 3], j % 3)
+            }),
+            joint_limits: true,
+            limit_margin: 0.02,
         }
     }
 
     /// An error naming the first parameter out of its range.
     pub fn validate(&self) -> Result<()> {
-        let bad = |name: &str, expected: &str, got: f64| {
+        let bad = |name: &str, expected: &str, got: String| {
             Err(Error::InvalidParameter {
                 name: name.to_string(),
                 message: format!("expected {expected}, got {got}"),
             })
         };
-        if !(self.foot_radius.is_finite() && self.foot_radius >= 0.0) {
-            return bad("foot_radius", ">= 0", self.foot_radius);
+        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
+        if !nonneg(self.foot_radius) {
+            return bad("foot_radius", ">= 0", self.foot_radius.to_string());
         }
-        if !(self.friction.is_finite() && self.friction >= 0.0) {
-            return bad("friction", ">= 0", self.friction);
+        if !nonneg(self.friction) {
+            return bad("friction", ">= 0", self.friction.to_string());
         }
         if !(self.baumgarte > 0.0 && self.baumgarte <= 1.0) {
-            return bad("baumgarte", "in (0, 1]", self.baumgarte);
+            return bad("baumgarte", "in (0, 1]", self.baumgarte.to_string());
         }
-        if !(self.margin.is_finite() && self.margin >= 0.0) {
-            return bad("margin", ">= 0", self.margin);
+        if !nonneg(self.margin) {
+            return bad("margin", ">= 0", self.margin.to_string());
+        }
+        if !nonneg(self.touch_distance) {
+            return bad("touch_distance", ">= 0", self.touch_distance.to_string());
         }
         if self.max_iterations == 0 {
-            return bad("max_iterations", ">= 1", 0.0);
+            return bad("max_iterations", ">= 1", "0".to_string());
         }
-        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
-            return bad("tolerance", ">= 0", self.tolerance);
+        if !nonneg(self.tolerance) {
+            return bad("tolerance", ">= 0", self.tolerance.to_string());
+        }
+        if !nonneg(self.limit_margin) {
+            return bad("limit_margin", ">= 0", self.limit_margin.to_string());
+        }
+        for (i, b) in self.boxes.iter().enumerate() {
+            if b.body >= NB
+                || b.body % 3 == 1
+                || !b.half.iter().chain(b.centre.iter()).all(|x| x.is_finite())
+                || b.half.iter().any(|x| *x < 0.0)
+            {
+                return bad(
+                    &format!("boxes[{i}]"),
+                    "a trunk, femur or tibia body (not a coxa: 0, 2, 3, 5, …) with a finite centre and half extents >= 0",
+                    format!("{b:?}"),
+                );
+            }
+        }
+        for (j, [lo, hi]) in self.limits.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return bad(
+                    &format!("limits[{j}]"),
+                    "finite [lower, upper] with lower <= upper",
+                    format!("[{lo}, {hi}]"),
+                );
+            }
         }
         Ok(())
     }
 }
 
-/// The contact state of the four feet after a step, `LEG_NAMES` order.
+/// The contact state after a step: the four feet (`LEG_NAMES` order), the links and the joint
+/// limits.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub struct FootContacts {
+pub struct Contacts {
     /// Whether each foot was a contact (gap below the margin) in the step.
     pub active: [bool; FEET],
-    /// Each foot's signed gap at the start of the step (m; negative in penetration).
+    /// Each foot's signed gap at the start of the step (m; negative in penetration);
+    /// `f64::INFINITY` where the ground was not queried (above the heightfield's highest point
+    /// by more than the margin, or off it).
     pub gap: [f64; FEET],
     /// Each foot's impulse over the step (N·s): normal, t₁, t₂ (zero if inactive).
     pub impulse: [[f64; 3]; FEET],
+    /// Whether each body other than a foot (the index of [`Kinematics`]: 0 the trunk,
+    /// 3·leg + 1..3 the coxa, femur, tibia; the coxas have no shape) has a box corner within
+    /// [`ContactParams::touch_distance`] of the ground at the start of the step. The tibia's
+    /// foot sphere is not counted here.
+    pub link_contact: [bool; NB],
+    /// Each body's total normal impulse on its box over the step (N·s).
+    pub link_impulse: [f64; NB],
+    /// The link corners in the solve.
+    pub link_points: usize,
+    /// The link corners within the margin left out of the solve (beyond [`MAX_LINK_POINTS`]).
+    pub dropped: usize,
+    /// Whether each joint's limit was active (its gap below the limit margin).
+    pub limit_active: [bool; NJ],
+    /// Each joint's limit impulse over the step (N·m·s, positive at the lower limit).
+    pub limit_impulse: [f64; NJ],
     /// Gauss–Seidel sweeps used.
     pub iterations: usize,
 }
+
+/// The contacts of the feet (the name of the first version, kept).
+pub type FootContacts = Contacts;
 
 /// The world point of body `b`'s contact, the foot sphere of leg `leg`, against `plane`: its
 /// lowest point c − r·n, with the sphere's signed gap.
@@ -186,9 +336,14 @@ pub fn foot_contact_point(
     radius: f64,
     leg: usize,
 ) -> (Vec3, f64) {
-    let b = 3 * (leg + 1);
-    let c = kin.pos[b] + kin.rot[b] * model.foot;
+    let c = foot_centre(model, kin, leg);
     (c - plane.normal * radius, plane.distance(&c) - radius)
+}
+
+/// The world centre of leg `leg`'s foot sphere.
+pub fn foot_centre(model: &TreeModel, kin: &Kinematics, leg: usize) -> Vec3 {
+    let b = 3 * (leg + 1);
+    kin.pos[b] + kin.rot[b] * model.foot
 }
 
 /// The Jacobian of the world velocity of point `p` fixed to leg `leg`'s tibia, projected on
@@ -197,6 +352,19 @@ pub fn point_jacobian_row(
     model: &TreeModel,
     kin: &Kinematics,
     leg: usize,
+    p: &Vec3,
+    dir: &Vec3,
+) -> GenVec {
+    body_point_jacobian_row(model, kin, 3 * (leg + 1), p, dir)
+}
+
+/// The Jacobian of the world velocity of point `p` fixed to body `body`, projected on `dir`:
+/// the row r with r·v = dir · ṗ (the trunk's six DoFs and the joints from the body up to the
+/// trunk).
+pub fn body_point_jacobian_row(
+    model: &TreeModel,
+    kin: &Kinematics,
+    body: usize,
     p: &Vec3,
     dir: &Vec3,
 ) -> GenVec {
@@ -209,51 +377,101 @@ pub fn point_jacobian_row(
         row[k] = dir.dot(&e);
         row[3 + k] = dir.dot(&e.cross(&rel));
     }
-    for k in 0..3 {
-        let j = 3 * leg + k;
-        let b = j + 1;
-        // The joint axis is the same in the parent and the child frame.
-        let axis = kin.rot[b] * model.joint_axis[j];
-        row[BASE_DOFS + j] = dir.dot(&axis.cross(&(p - kin.pos[b])));
+    if body > 0 {
+        let leg = (body - 1) / 3;
+        for j in 3 * leg..body {
+            let b = j + 1;
+            // The joint axis is the same in the parent and the child frame.
+            let axis = kin.rot[b] * model.joint_axis[j];
+            row[BASE_DOFS + j] = dir.dot(&axis.cross(&(p - kin.pos[b])));
+        }
     }
     row
 }
 
-/// The warm-start memory and the work arrays of the contact solve (fixed size).
+/// One contact of a solve.
 #[derive(Debug, Clone, Copy, PartialEq)]
+struct Point {
+    /// The warm-start slot.
+    slot: usize,
+    /// The body the point is fixed to.
+    body: usize,
+    /// The ground contact.
+    at: GroundContact,
+}
+
+impl Point {
+    const NONE: Point = Point {
+        slot: 0,
+        body: 0,
+        at: GroundContact {
+            point: Vec3::new(0.0, 0.0, 0.0),
+            normal: Vec3::new(0.0, 0.0, 1.0),
+            gap: 0.0,
+        },
+    };
+}
+
+/// The warm-start memory and the work arrays of the contact solve (fixed size).
+#[derive(Debug, Clone)]
 pub struct ContactSolver {
-    /// The rows of J (normal, t₁, t₂ per active foot, in foot order).
+    /// The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit).
     jac: [GenVec; MAX_ROWS],
     /// The columns of M⁻¹·Jᵀ.
     minv_jt: [GenVec; MAX_ROWS],
-    /// The Delassus operator A = J·M⁻¹·Jᵀ.
-    delassus: [[f64; MAX_ROWS]; MAX_ROWS],
-    /// The last step's contacts (the warm start).
-    last: FootContacts,
+    /// The Delassus operator A = J·M⁻¹·Jᵀ, row-major with the stride of the solve's rows.
+    delassus: [f64; MAX_ROWS * MAX_ROWS],
+    /// The link-corner candidates of a step.
+    candidates: [Point; 8 * BOXES],
+    /// The last step's impulses by slot, and whether the slot was active (the warm start).
+    warm: [[f64; 3]; SLOTS],
+    warm_active: [bool; SLOTS],
+    /// The last step's contacts.
+    last: Contacts,
     /// The ground.
-    plane: Plane,
+    ground: TreeGround,
     /// The contact parameters.
     params: ContactParams,
 }
 
 impl ContactSolver {
-    /// A solver for the feet against `plane`; an error if `params` is out of range.
-    pub fn new(plane: Plane, params: ContactParams) -> Result<ContactSolver> {
+    /// A solver against `ground` (a [`TreeGround`] or a [`Plane`]); an error if `params` is out
+    /// of range or a plane's normal is not finite and nonzero.
+    pub fn new(ground: impl Into<TreeGround>, params: ContactParams) -> Result<ContactSolver> {
         params.validate()?;
-        let plane = Plane::new(plane.point, plane.normal)?;
+        let ground = ground.into();
+        if ground.is_plane() {
+            let p = ground.plane();
+            Plane::new(p.point, p.normal)?;
+        }
         Ok(ContactSolver {
             jac: [[0.0; NV]; MAX_ROWS],
             minv_jt: [[0.0; NV]; MAX_ROWS],
-            delassus: [[0.0; MAX_ROWS]; MAX_ROWS],
-            last: FootContacts::default(),
-            plane,
+            delassus: [0.0; MAX_ROWS * MAX_ROWS],
+            candidates: [Point::NONE; 8 * BOXES],
+            warm: [[0.0; 3]; SLOTS],
+            warm_active: [false; SLOTS],
+            last: Contacts::default(),
+            ground: normalized(ground),
             params,
         })
     }
 
-    /// The ground plane.
+    /// The ground's current plane (flat, slope or the tilt platform's; z = 0, the base, under
+    /// the rough ground: see [`ContactSolver::ground`]).
     pub fn plane(&self) -> &Plane {
-        &self.plane
+        self.ground.plane()
+    }
+
+    /// The ground.
+    pub fn ground(&self) -> &TreeGround {
+        &self.ground
+    }
+
+    /// Set the ground's time to `t` (s) for a step of `dt` (the tilt platform's pose and
+    /// velocity).
+    pub fn set_time(&mut self, t: f64, dt: f64) {
+        self.ground.set_time(t, dt);
     }
 
     /// The contact parameters.
@@ -262,97 +480,196 @@ impl ContactSolver {
     }
 
     /// The contacts of the last solve.
-    pub fn contacts(&self) -> &FootContacts {
+    pub fn contacts(&self) -> &Contacts {
         &self.last
     }
 
     /// Forget the warm start (after the state is set from outside).
     pub fn reset(&mut self) {
-        self.last = FootContacts::default();
+        self.last = Contacts::default();
+        self.warm_active = [false; SLOTS];
     }
 
-    /// Put back the contacts (the warm start) of an earlier step.
-    pub fn restore(&mut self, last: FootContacts) {
-        self.last = last;
+    /// The warm start of the last solve, to put back with [`ContactSolver::restore`].
+    pub fn warm_start(&self) -> WarmStart {
+        WarmStart {
+            last: self.last,
+            impulse: self.warm,
+            active: self.warm_active,
+        }
     }
 
-    /// Solve the contacts of the step at `kin` (the start-of-step state), with the mass
-    /// matrix's factors `factors` and the step `dt`, and apply the impulses to the free
-    /// velocity `v` in place. Returns the feet's contacts (also kept for the warm start).
+    /// Put back the warm start of an earlier step.
+    pub fn restore(&mut self, w: WarmStart) {
+        self.last = w.last;
+        self.warm = w.impulse;
+        self.warm_active = w.active;
+    }
+
+    /// Solve the contacts and limits of the step at `q`, `kin` (the start-of-step state), with
+    /// the mass matrix's factors `factors` and the step `dt`, and apply the impulses to the free
+    /// velocity `v` in place. Returns the contacts (also kept for the warm start).
     pub fn solve(
         &mut self,
         model: &TreeModel,
+        q_joints: &[f64; NJ],
         kin: &Kinematics,
         factors: &Ltdl,
         dt: f64,
         v: &mut GenVec,
-    ) -> FootContacts {
-        let (plane, params) = (self.plane, self.params);
-        let plane = &plane;
-        let params = &params;
-        let mut out = FootContacts::default();
-        let (t1, t2) = plane.tangents();
-        let dirs = [plane.normal, t1, t2];
-        let mut feet = [0usize; FEET];
+    ) -> Contacts {
+        let params = self.params;
+        let mut out = Contacts {
+            gap: [f64::INFINITY; FEET],
+            ..Contacts::default()
+        };
+        let mut points = [Point::NONE; MAX_CONTACTS];
         let mut n = 0;
-        let mut bias = [0.0; FEET];
         for leg in 0..FEET {
-            let (p, gap) = foot_contact_point(model, kin, plane, params.foot_radius, leg);
-            out.gap[leg] = gap;
-            if gap >= params.margin {
+            let c = foot_centre(model, kin, leg);
+            let Some(at) = self.ground.sphere(&c, params.foot_radius, params.margin) else {
+                continue;
+            };
+            out.gap[leg] = at.gap;
+            if at.gap >= params.margin {
                 continue;
             }
             out.active[leg] = true;
-            bias[n] = if gap >= 0.0 {
+            points[n] = Point {
+                slot: leg,
+                body: 3 * (leg + 1),
+                at,
+            };
+            n += 1;
+        }
+        if params.link_collisions {
+            let mut m = 0;
+            for (i, b) in params.boxes.iter().enumerate() {
+                let (rot, pos) = (kin.rot[b.body], kin.pos[b.body]);
+                for k in 0..8 {
+                    let p = pos + rot * b.corner(k);
+                    if let Some(at) = self.ground.point(&p, params.margin) {
+                        if at.gap <= params.touch_distance {
+                            out.link_contact[b.body] = true;
+                        }
+                        self.candidates[m] = Point {
+                            slot: FEET + 8 * i + k,
+                            body: b.body,
+                            at,
+                        };
+                        m += 1;
+                    }
+                }
+            }
+            // The deepest MAX_LINK_POINTS, by a stable selection (ties in order).
+            let keep = m.min(MAX_LINK_POINTS);
+            for s in 0..keep {
+                let mut best = s;
+                for c in s + 1..m {
+                    if self.candidates[c].at.gap < self.candidates[best].at.gap {
+                        best = c;
+                    }
+                }
+                // Rotate best into place, keeping the others' order.
+                let p = self.candidates[best];
+                for c in (s..best).rev() {
+                    self.candidates[c + 1] = self.candidates[c];
+                }
+                self.candidates[s] = p;
+                points[n] = p;
+                n += 1;
+            }
+            out.link_points = keep;
+            out.dropped = m - keep;
+        }
+        // The limits: (joint, sign, gap); sign +1 at the lower limit.
+        let mut limits = [(0usize, 0.0f64, 0.0f64); NJ];
+        let mut nl = 0;
+        if params.joint_limits {
+            for j in 0..NJ {
+                let [lo, hi] = params.limits[j];
+                let (sign, gap) = if q_joints[j] - lo <= hi - q_joints[j] {
+                    (1.0, q_joints[j] - lo)
+                } else {
+                    (-1.0, hi - q_joints[j])
+                };
+                // Active if within the margin at the start or at the end of a step at the free
+                // velocity: a fast joint does not jump over the margin.
+                let closing = (-sign * v[BASE_DOFS + j] * dt).max(0.0);
+                if gap - closing < params.limit_margin {
+                    out.limit_active[j] = true;
+                    limits[nl] = (j, sign, gap);
+                    nl += 1;
+                }
+            }
+        }
+        if n == 0 && nl == 0 {
+            self.last = out;
+            self.warm_active = [false; SLOTS];
+            return out;
+        }
+        let rows = 3 * n + nl;
+        let bias = |gap: f64| {
+            if gap >= 0.0 {
                 gap / dt
             } else {
                 params.baumgarte * gap / dt
-            };
-            for (k, d) in dirs.iter().enumerate() {
-                let r = 3 * n + k;
-                self.jac[r] = point_jacobian_row(model, kin, leg, &p, d);
-                self.minv_jt[r] = factors.solve(&self.jac[r]);
             }
-            feet[n] = leg;
-            n += 1;
+        };
+        // The free contact velocities J·v* − d·v_s, with the normal rows' position bias added.
+        let mut w = [0.0; MAX_ROWS];
+        for (i, pt) in points[..n].iter().enumerate() {
+            let nrm = pt.at.normal;
+            let (t1, t2) = tangents(&nrm);
+            let vs = self.ground.surface_velocity(&pt.at.point);
+            for (k, d) in [nrm, t1, t2].iter().enumerate() {
+                let r = 3 * i + k;
+                self.jac[r] = body_point_jacobian_row(model, kin, pt.body, &pt.at.point, d);
+                self.minv_jt[r] = factors.solve(&self.jac[r]);
+                w[r] = dot(&self.jac[r], v) - d.dot(&vs);
+            }
+            w[3 * i] += bias(pt.at.gap);
         }
-        if n == 0 {
-            self.last = out;
-            return out;
+        for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
+            let r = 3 * n + l;
+            self.jac[r] = [0.0; NV];
+            self.jac[r][BASE_DOFS + j] = sign;
+            self.minv_jt[r] = factors.solve(&self.jac[r]);
+            w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
-        let rows = 3 * n;
         // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored.
+        let a = &mut self.delassus;
         for r in 0..rows {
             for c in r..rows {
-                let a = dot(&self.jac[r], &self.minv_jt[c]);
-                self.delassus[r][c] = a;
-                self.delassus[c][r] = a;
+                let x = dot(&self.jac[r], &self.minv_jt[c]);
+                a[r * rows + c] = x;
+                a[c * rows + r] = x;
             }
         }
-        // The free contact velocities J·v*, with the normal rows' position bias added.
-        let mut w = [0.0; MAX_ROWS];
-        for r in 0..rows {
-            w[r] = dot(&self.jac[r], v);
-        }
-        for i in 0..n {
-            w[3 * i] += bias[i];
-        }
+        let a = &self.delassus;
         let mu = params.friction;
         let mut lambda = [0.0; MAX_ROWS];
-        for i in 0..n {
-            if self.last.active[feet[i]] {
-                let [ln, la, lb] = self.last.impulse[feet[i]];
+        for (i, pt) in points[..n].iter().enumerate() {
+            if self.warm_active[pt.slot] {
+                let [ln, la, lb] = self.warm[pt.slot];
                 let (la, lb) = clip_disc(la, lb, mu * ln);
                 lambda[3 * i] = ln;
                 lambda[3 * i + 1] = la;
                 lambda[3 * i + 2] = lb;
             }
         }
-        let a = &self.delassus;
+        let limit_slot = |j: usize, sign: f64| FEET + 8 * BOXES + 2 * j + usize::from(sign < 0.0);
+        for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
+            let slot = limit_slot(j, sign);
+            if self.warm_active[slot] {
+                lambda[3 * n + l] = self.warm[slot][0];
+            }
+        }
         let residual = |lambda: &[f64; MAX_ROWS], r: usize| {
+            let row = &a[r * rows..(r + 1) * rows];
             let mut s = w[r];
-            for c in 0..rows {
-                s += a[r][c] * lambda[c];
+            for (x, l) in row.iter().zip(lambda) {
+                s += x * l;
             }
             s
         };
@@ -362,12 +679,12 @@ impl ContactSolver {
             let mut change: f64 = 0.0;
             for i in 0..n {
                 let (rn, ra, rb) = (3 * i, 3 * i + 1, 3 * i + 2);
-                let ln = (lambda[rn] - residual(&lambda, rn) / a[rn][rn]).max(0.0);
+                let ln = (lambda[rn] - residual(&lambda, rn) / a[rn * rows + rn]).max(0.0);
                 change = change.max((ln - lambda[rn]).abs());
                 lambda[rn] = ln;
                 // The 2×2 tangential block: the most dissipative impulse within the disc.
                 let (ua, ub) = (residual(&lambda, ra), residual(&lambda, rb));
-                let block = [a[ra][ra], a[ra][rb], a[rb][rb]];
+                let block = [a[ra * rows + ra], a[ra * rows + rb], a[rb * rows + rb]];
                 // The slip velocity is u − B·λ_t⁰ + B·λ_t: the constant part.
                 let g = [
                     ua - block[0] * lambda[ra] - block[1] * lambda[rb],
@@ -380,6 +697,11 @@ impl ContactSolver {
                 lambda[ra] = la;
                 lambda[rb] = lb;
             }
+            for r in 3 * n..rows {
+                let l = (lambda[r] - residual(&lambda, r) / a[r * rows + r]).max(0.0);
+                change = change.max((l - lambda[r]).abs());
+                lambda[r] = l;
+            }
             if change <= params.tolerance {
                 break;
             }
@@ -390,8 +712,23 @@ impl ContactSolver {
                 *x += m * lambda[r];
             }
         }
-        for i in 0..n {
-            out.impulse[feet[i]] = [lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]];
+        self.warm_active = [false; SLOTS];
+        for (i, pt) in points[..n].iter().enumerate() {
+            let imp = [lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]];
+            self.warm[pt.slot] = imp;
+            self.warm_active[pt.slot] = true;
+            if pt.slot < FEET {
+                out.impulse[pt.slot] = imp;
+            } else {
+                out.link_impulse[pt.body] += imp[0];
+            }
+        }
+        for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
+            let slot = limit_slot(j, sign);
+            let imp = lambda[3 * n + l];
+            self.warm[slot] = [imp, 0.0, 0.0];
+            self.warm_active[slot] = true;
+            out.limit_impulse[j] = sign * imp;
         }
         out.iterations = sweeps;
         self.last = out;
@@ -399,10 +736,28 @@ impl ContactSolver {
     }
 }
 
+/// The warm start of a [`ContactSolver`] (to undo a failed step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WarmStart {
+    last: Contacts,
+    impulse: [[f64; 3]; SLOTS],
+    active: [bool; SLOTS],
+}
+
+/// The ground with a plane's normal normalised.
+fn normalized(mut g: TreeGround) -> TreeGround {
+    if g.is_plane() {
+        let p = *g.plane();
+        if let Ok(p) = Plane::new(p.point, p.normal) {
+            g.set_plane(p);
+        }
+    }
+    g
+}
+
 fn dot(a: &GenVec, b: &GenVec) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
-
 /// (a, b) scaled onto the disc of radius `r` if outside it.
 fn clip_disc(a: f64, b: f64, r: f64) -> (f64, f64) {
     let norm = a.hypot(b);

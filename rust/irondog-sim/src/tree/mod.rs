@@ -1,8 +1,9 @@
 //! `tree`: the project's own reduced-coordinate dynamics of the robot (a floating trunk with
 //! four revolute legs), in f64 with fixed sizes: the spatial algebra, the tree, forward
 //! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature; a
-//! semi-implicit Euler stepper with the feet's contacts on a ground plane and the servos (their
-//! PD explicit or implicit).
+//! semi-implicit Euler stepper with the contacts of the feet and the link boxes on every ground
+//! of the rapier world (planes, the tilting platform, the heightfield), the joint limits, and the
+//! servos (their PD explicit or implicit).
 //!
 //! It has no world yet; `docs/tree_engine.md` says what is built, tested and
 //! measured, and what remains.
@@ -15,6 +16,7 @@ pub mod aba;
 pub mod armature;
 pub mod contact;
 pub mod crba;
+pub mod ground;
 pub mod kinematics;
 pub mod ltdl;
 pub mod model;
@@ -25,7 +27,8 @@ pub mod step;
 pub mod world;
 
 pub use armature::ArmatureTerms;
-pub use contact::{ContactParams, FootContacts, Plane};
+pub use contact::{ContactParams, Contacts, FootContacts, LinkBox, Plane};
+pub use ground::TreeGround;
 pub use kinematics::Kinematics;
 pub use ltdl::Ltdl;
 pub use model::{NQ, NV, TreeModel, TreeParams};

@@ -7,18 +7,21 @@
 //! 2. The free velocity v* = v + dt·M⁻¹·(τ − C·v − g). [`TreeStepper::step_with_servos`] first
 //!    adds the servos' torques to τ and, for an implicit PD, its terms to M
 //!    ([`crate::tree::servo_implicit`]); the contacts then use the same M.
-//! 3. The contact impulses on v*: v⁺ = v* + M⁻¹·Jᵀ·λ ([`ContactSolver::solve`]).
+//! 3. The contact and joint-limit impulses on v*: v⁺ = v* + M⁻¹·Jᵀ·λ
+//!    ([`ContactSolver::solve`]), the ground set to the step's start time first (the tilting
+//!    platform's pose and velocity).
 //! 4. The position with the new velocity ([`integrate`]): the trunk origin moves by dt·R·v⁺_lin
 //!    (the world-frame velocity, as MuJoCo's free joint), the orientation by the exponential map
 //!    of the body-frame rotation dt·ω⁺ (R⁺ = R·exp(dt·[ω⁺]×), as MuJoCo's and Pinocchio's
 //!    `integrate`), the joints by dt·q̇⁺. The quaternion is renormalised.
 
 use super::armature::ArmatureTerms;
-use super::contact::{ContactParams, ContactSolver, FootContacts, Plane};
+use super::contact::{ContactParams, ContactSolver, Contacts};
 use super::crba::mass_matrix;
+use super::ground::TreeGround;
 use super::kinematics::{Kinematics, trunk_rotation};
 use super::ltdl::Ltdl;
-use super::model::{BASE_DOFS, GenVec, NQ, NV, TreeModel};
+use super::model::{BASE_DOFS, GenVec, NJ, NQ, NV, TreeModel};
 use super::rnea::bias_forces;
 use super::servo_implicit::TreeServos;
 use super::spatial::Vec3;
@@ -66,15 +69,17 @@ pub struct TreeStepper {
     dt: f64,
     q: [f64; NQ],
     v: GenVec,
+    time: f64,
     contacts: ContactSolver,
 }
 
 impl TreeStepper {
-    /// A stepper for `model` on `plane` with step `dt` (s), at the configuration `q` at rest.
-    /// An error names a bad `dt`, contact parameter, plane or state.
+    /// A stepper for `model` on `ground` (a [`TreeGround`] or a plane) with step `dt` (s), at
+    /// the configuration `q` at rest, at time 0. An error names a bad `dt`, contact parameter,
+    /// plane or state.
     pub fn new(
         model: TreeModel,
-        plane: Plane,
+        ground: impl Into<TreeGround>,
         params: ContactParams,
         dt: f64,
         q: &[f64; NQ],
@@ -90,7 +95,8 @@ impl TreeStepper {
             dt,
             q: [0.0; NQ],
             v: [0.0; NV],
-            contacts: ContactSolver::new(plane, params)?,
+            time: 0.0,
+            contacts: ContactSolver::new(ground, params)?,
         };
         s.set_state(q, &[0.0; NV])?;
         Ok(s)
@@ -162,13 +168,36 @@ impl TreeStepper {
         &self.v
     }
 
+    /// The time (s): the steps taken times dt since the start or [`TreeStepper::set_time`].
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Set the time (s; the tilting platform's schedule follows it). An error if it is not
+    /// finite.
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        if !t.is_finite() {
+            return Err(Error::InvalidParameter {
+                name: "t".to_string(),
+                message: format!("expected a finite time (s), got {t}"),
+            });
+        }
+        self.time = t;
+        Ok(())
+    }
+
+    /// The ground.
+    pub fn ground(&self) -> &TreeGround {
+        self.contacts.ground()
+    }
+
     /// The ground and the contact parameters.
     pub fn contact_solver(&self) -> &ContactSolver {
         &self.contacts
     }
 
-    /// The feet's contacts in the last step.
-    pub fn contacts(&self) -> &FootContacts {
+    /// The contacts (feet, links, limits) in the last step.
+    pub fn contacts(&self) -> &Contacts {
         self.contacts.contacts()
     }
 
@@ -181,7 +210,7 @@ impl TreeStepper {
     /// coordinates, then the joint torques), held over the step. An `Unstable` error, with the
     /// state unchanged, if the mass matrix is not positive definite or the new state is not
     /// finite.
-    pub fn step(&mut self, tau: &GenVec) -> Result<FootContacts> {
+    pub fn step(&mut self, tau: &GenVec) -> Result<Contacts> {
         self.advance(tau, None)
     }
 
@@ -189,15 +218,11 @@ impl TreeStepper {
     /// PD implicit ([`TreeServos::load`]: its terms enter the mass matrix of the free-velocity
     /// and contact solves). Errors as [`TreeStepper::step`]; the servos' readings are then
     /// those of the failed step.
-    pub fn step_with_servos(
-        &mut self,
-        tau: &GenVec,
-        servos: &mut TreeServos,
-    ) -> Result<FootContacts> {
+    pub fn step_with_servos(&mut self, tau: &GenVec, servos: &mut TreeServos) -> Result<Contacts> {
         self.advance(tau, Some(servos))
     }
 
-    fn advance(&mut self, tau: &GenVec, servos: Option<&mut TreeServos>) -> Result<FootContacts> {
+    fn advance(&mut self, tau: &GenVec, servos: Option<&mut TreeServos>) -> Result<Contacts> {
         let m = &self.model;
         let kin = Kinematics::new(m, &self.q, &self.v);
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
@@ -210,8 +235,12 @@ impl TreeStepper {
         let factors = Ltdl::factor(&h, &m.dof_parent)?;
         let acc = factors.solve(&rhs);
         let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
-        let last = *self.contacts.contacts();
-        let contacts = self.contacts.solve(m, &kin, &factors, self.dt, &mut v);
+        let last = self.contacts.warm_start();
+        self.contacts.set_time(self.time, self.dt);
+        let joints: [f64; NJ] = std::array::from_fn(|j| self.q[7 + j]);
+        let contacts = self
+            .contacts
+            .solve(m, &joints, &kin, &factors, self.dt, &mut v);
         let q = integrate(&self.q, &v, self.dt);
         if q.iter().chain(&v).any(|x| !x.is_finite()) {
             self.contacts.restore(last);
@@ -221,6 +250,7 @@ impl TreeStepper {
         }
         self.q = q;
         self.v = v;
+        self.time += self.dt;
         Ok(contacts)
     }
 }
