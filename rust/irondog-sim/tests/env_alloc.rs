@@ -99,7 +99,10 @@ fn pushes_allocate_nothing() -> Result<()> {
 
 /// `BatchSim::step` of 4 envs on 1 and on 2 threads, counted over every thread (rayon runs the
 /// envs on its pool's workers): the envs, the batch's bookkeeping and rayon's scheduling of the
-/// jobs allocate nothing.
+/// jobs allocate nothing. Rayon's one allocation is amortized: each `install` from outside the
+/// pool pushes a job on the pool's injector queue (crossbeam-deque), which allocates a block of
+/// 63 slots every 63 pushes; a fresh pool's 16 pushes here (the reset and 15 steps) stay in its
+/// first block.
 #[test]
 fn a_batch_step_allocates_nothing_on_any_thread() -> Result<()> {
     let _alone = serial();
