@@ -134,7 +134,12 @@ pub fn leg_ik_unlimited(model: &RobotModel, leg: Leg, p: Vector3<f64>) -> Result
     Ok([leg.side() * c, leg.side() * f, k])
 }
 
+/// `a` wrapped to [−π, π]. An angle already there is returned as is (the remainder below would
+/// return it unchanged too), without the cost of the floating-point remainder.
 fn wrap(a: f64) -> f64 {
+    if (-std::f64::consts::PI..=std::f64::consts::PI).contains(&a) {
+        return a;
+    }
     let two_pi = std::f64::consts::TAU;
     let mut a = a % two_pi;
     if a > std::f64::consts::PI {

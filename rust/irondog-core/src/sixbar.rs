@@ -168,7 +168,14 @@ fn rotate(t: f64, v: [f64; 2]) -> [f64; 2] {
 
 /// `t` shifted by whole turns into [centre − π, centre + π).
 fn wrap_near(t: f64, centre: f64) -> f64 {
-    centre + (t - centre + PI).rem_euclid(TAU) - PI
+    let x = t - centre + PI;
+    // `rem_euclid` returns an x already in [0, 2π) unchanged; skip its remainder then.
+    let r = if (0.0..TAU).contains(&x) {
+        x
+    } else {
+        x.rem_euclid(TAU)
+    };
+    centre + r - PI
 }
 
 /// The intersection of circle(c1, r1) and circle(c2, r2) on the side `sign` of the line c1→c2

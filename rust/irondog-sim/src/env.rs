@@ -20,7 +20,7 @@ use crate::randomize::{self, Episode};
 use crate::rng::Rng;
 use crate::sensors::Sensors;
 use crate::task::{
-    self, ActionMode, TaskState, fallen, joint_targets, reward_terms, roll_pitch_yaw,
+    self, ActionMode, TaskState, fallen_at, joint_targets, reward_terms_at, roll_pitch_yaw,
     sample_command, write_observation,
 };
 use crate::terrain::{Heightfield, TerrainKind};
@@ -228,9 +228,10 @@ impl Env {
         self.corrupt_next = false;
         self.fail_next = false;
         let state = self.state()?;
-        self.yaw0 = roll_pitch_yaw(&state.trunk_rotation)[2];
+        let rpy = roll_pitch_yaw(&state.trunk_rotation);
+        self.yaw0 = rpy[2];
         let mut obs = [0.0f32; OBS_SIZE];
-        self.observe(&state, &Vector3::zeros(), &mut obs)?;
+        self.observe(&state, &rpy, &Vector3::zeros(), &mut obs)?;
         self.obs = obs;
         Ok(())
     }
@@ -290,15 +291,15 @@ impl Env {
         self.yaw0 + self.sampled.yaw_rate * self.time()
     }
 
-    /// The next step's command from the trunk's orientation: the sampled yaw rate plus
+    /// The next step's command from the trunk's yaw (rad): the sampled yaw rate plus
     /// k·(target heading − yaw), the error wrapped to [−π, π), within the gait's
     /// `max_yaw_rate`. With k = 0 it is the sampled command.
-    fn heading_command(&self, trunk: &UnitQuaternion<f64>) -> Command {
+    fn heading_command(&self, yaw: f64) -> Command {
         let k = self.cfg.commands.heading_stiffness;
         if k == 0.0 {
             return self.sampled;
         }
-        let error = wrap_angle(self.target_heading() - roll_pitch_yaw(trunk)[2]);
+        let error = wrap_angle(self.target_heading() - yaw);
         let limit = self.gait.limits(self.opts.pattern).max_yaw_rate;
         Command {
             yaw_rate: (self.sampled.yaw_rate + k * error).clamp(-limit, limit),
@@ -397,6 +398,13 @@ impl Env {
         }
     }
 
+    /// What the task reads of the world now (the true state, before the sensors): the
+    /// observation, reward and termination of a step are computed from it. Errors before the
+    /// first reset.
+    pub fn task_state(&self) -> Result<TaskState> {
+        self.state()
+    }
+
     fn state(&self) -> Result<TaskState> {
         let w = self.world.as_ref().ok_or_else(not_reset)?;
         let [qw, qx, qy, qz] = w.trunk_quaternion();
@@ -415,12 +423,20 @@ impl Env {
         })
     }
 
-    fn observe(&mut self, state: &TaskState, accel: &Vector3<f64>, out: &mut [f32]) -> Result<()> {
+    /// Write the observation of `state` (whose trunk roll, pitch and yaw are `rpy`) into `out`.
+    fn observe(
+        &mut self,
+        state: &TaskState,
+        rpy: &[f64; 3],
+        accel: &Vector3<f64>,
+        out: &mut [f32],
+    ) -> Result<()> {
         let w = self.world.as_ref().ok_or_else(not_reset)?;
-        let readings = self.sensors.read(
+        let readings = self.sensors.read_at(
             &self.cfg.sensors,
             &mut self.rng,
             state,
+            rpy,
             accel,
             &w.servo_angles(),
             &w.servo_velocities(),
@@ -537,24 +553,26 @@ impl Env {
         check_state(&state)?;
         let accel = (state.trunk_linvel - self.prev_linvel) / self.cfg.control_dt;
         self.prev_linvel = state.trunk_linvel;
-        let terms = reward_terms(
+        let rpy = roll_pitch_yaw(&state.trunk_rotation);
+        let terms = reward_terms_at(
             &self.cfg,
             &state,
+            &rpy,
             &self.command,
             &a,
             &self.prev_action,
             self.standing_height,
         );
         self.prev_action = a;
-        self.command = self.heading_command(&state.trunk_rotation);
+        self.command = self.heading_command(rpy[2]);
         let mut obs = [0.0f32; OBS_SIZE];
-        self.observe(&state, &accel, &mut obs)?;
+        self.observe(&state, &rpy, &accel, &mut obs)?;
         if obs.iter().any(|v| !v.is_finite()) || terms.iter().any(|v| !v.is_finite()) {
             return Err(Error::Unstable {
                 message: "a non-finite observation or reward".to_string(),
             });
         }
-        let terminated = fallen(&self.cfg, &state);
+        let terminated = fallen_at(&self.cfg, &state, &rpy);
         let mut reward = 0.0f32;
         for (i, (out, t)) in reward_terms_out.iter_mut().zip(terms).enumerate() {
             // The alive bonus is earned only by steps that do not end in a fall.
@@ -567,7 +585,7 @@ impl Env {
         }
         obs_out.copy_from_slice(&obs);
         self.obs = obs;
-        let [roll, pitch, _] = roll_pitch_yaw(&state.trunk_rotation);
+        let [roll, pitch, _] = rpy;
         Ok(StepInfo {
             reward,
             terminated,

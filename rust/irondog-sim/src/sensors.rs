@@ -45,7 +45,23 @@ impl Sensors {
         servo_angle: &[f64; 12],
         servo_velocity: &[f64; 12],
     ) -> Readings {
-        let [roll, pitch, _] = roll_pitch_yaw(&s.trunk_rotation);
+        let rpy = roll_pitch_yaw(&s.trunk_rotation);
+        self.read_at(cfg, rng, s, &rpy, accel_world, servo_angle, servo_velocity)
+    }
+
+    /// [`Sensors::read`] with the trunk's roll, pitch and yaw of `s` already computed.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn read_at(
+        &self,
+        cfg: &SensorConfig,
+        rng: &mut Rng,
+        s: &TaskState,
+        rpy: &[f64; 3],
+        accel_world: &Vector3<f64>,
+        servo_angle: &[f64; 12],
+        servo_velocity: &[f64; 12],
+    ) -> Readings {
+        let [roll, pitch, _] = *rpy;
         let inv = s.trunk_rotation.inverse();
         let gyro = inv * s.trunk_angvel;
         let force = inv * (accel_world + Vector3::new(0.0, 0.0, GRAVITY));

@@ -166,8 +166,22 @@ pub fn reward_terms(
     prev_action: &[f64; 12],
     standing_height: f64,
 ) -> [f64; 8] {
+    let rpy = roll_pitch_yaw(&s.trunk_rotation);
+    reward_terms_at(cfg, s, &rpy, cmd, action, prev_action, standing_height)
+}
+
+/// [`reward_terms`] with the trunk's roll, pitch and yaw of `s` already computed.
+pub(crate) fn reward_terms_at(
+    cfg: &TaskConfig,
+    s: &TaskState,
+    rpy: &[f64; 3],
+    cmd: &Command,
+    action: &[f64; 12],
+    prev_action: &[f64; 12],
+    standing_height: f64,
+) -> [f64; 8] {
     let r = &cfg.reward;
-    let [roll, pitch, yaw] = roll_pitch_yaw(&s.trunk_rotation);
+    let [roll, pitch, yaw] = *rpy;
     // Velocity in the heading frame (yaw removed), as the command is given.
     let (sy, cy) = yaw.sin_cos();
     let v = s.trunk_linvel;
@@ -207,7 +221,12 @@ pub fn reward_terms(
 /// Whether the robot has fallen: trunk below `min_height` above the ground, or |roll| or
 /// |pitch| above `max_tilt`.
 pub fn fallen(cfg: &TaskConfig, s: &TaskState) -> bool {
-    let [roll, pitch, _] = roll_pitch_yaw(&s.trunk_rotation);
+    fallen_at(cfg, s, &roll_pitch_yaw(&s.trunk_rotation))
+}
+
+/// [`fallen`] with the trunk's roll, pitch and yaw of `s` already computed.
+pub(crate) fn fallen_at(cfg: &TaskConfig, s: &TaskState, rpy: &[f64; 3]) -> bool {
+    let [roll, pitch, _] = *rpy;
     let t = &cfg.termination;
     s.trunk_position.z - s.ground_height < t.min_height
         || roll.abs() > t.max_tilt
