@@ -1,14 +1,15 @@
-//! Heap bytes per world: a counting global allocator measures the live heap held by one
-//! `RobotWorld`, one reset `Env` and a `BatchSim` per env, right after building and after 1 s
-//! of the trot, and the bytes allocated per control step once running. Prints the figures
-//! (`cargo bench -p irondog-sim --bench memory`).
+//! Heap bytes per world, on each engine (tree, rapier): a counting global allocator measures the
+//! live heap held by one `World`, one reset `Env` and a `BatchSim` per env, right after building
+//! and after 1 s (standing, or the trot), and the allocations per step once running. Prints the
+//! figures (`cargo bench -p irondog-sim --bench memory`).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 
 use irondog_core::RobotModel;
+use irondog_core::config::EngineKind;
 use irondog_core::task::OBS_SIZE;
-use irondog_sim::{BatchSim, Env, EnvOptions, RobotWorld, WorldParams};
+use irondog_sim::{BatchSim, Env, EnvOptions, Physics, World, WorldParams};
 
 /// The system allocator, counting live bytes and the number and bytes of allocations.
 struct Counting;
@@ -57,41 +58,40 @@ fn counts() -> (u64, u64) {
     )
 }
 
-fn main() {
-    // Criterion passes `--bench`; this binary takes no arguments.
-    let model = RobotModel::default();
+/// One engine's world, env and batch: live bytes after building and after 1 s, and the
+/// allocations per step once running.
+fn measure(engine: EngineKind) {
+    let name = engine.name();
+    let mut model = RobotModel::default();
+    model.config.physics.engine = engine;
+    let params = WorldParams::new(&model);
 
     let before = live();
-    let Ok(mut world) = RobotWorld::new(&model, WorldParams::new(&model)) else {
-        panic!("world build failed");
+    let Ok(mut world) = World::new(&model, params) else {
+        panic!("{name} world build failed");
     };
     let built = live() - before;
     let hold = world.servo_angles();
-    for _ in 0..50 {
-        if world
-            .command_servos(&hold)
-            .and_then(|()| world.step_control())
-            .is_err()
-        {
-            panic!("world step failed");
+    let run = |world: &mut World, steps: usize| {
+        for _ in 0..steps {
+            if world
+                .command_servos(&hold)
+                .and_then(|()| world.step_control())
+                .is_err()
+            {
+                panic!("{name} world step failed");
+            }
         }
-    }
+    };
+    run(&mut world, 50);
     let running = live() - before;
     let (a0, b0) = counts();
     let steps = 500;
-    for _ in 0..steps {
-        if world
-            .command_servos(&hold)
-            .and_then(|()| world.step_control())
-            .is_err()
-        {
-            panic!("world step failed");
-        }
-    }
+    run(&mut world, steps);
     let (a1, b1) = counts();
     let physics = steps * world.substeps();
     println!(
-        "RobotWorld: {built} B live after build, {running} B after 1 s standing; \
+        "{name} world: {built} B live after build, {running} B after 1 s standing; \
          {:.2} allocations ({:.0} B) per physics step",
         (a1 - a0) as f64 / physics as f64,
         (b1 - b0) as f64 / physics as f64
@@ -100,10 +100,10 @@ fn main() {
 
     let before = live();
     let Ok(mut env) = Env::new(&model, EnvOptions::default()) else {
-        panic!("env build failed");
+        panic!("{name} env build failed");
     };
     if env.reset(0).is_err() {
-        panic!("env reset failed");
+        panic!("{name} env reset failed");
     }
     let built = live() - before;
     let mut obs = [0.0f32; OBS_SIZE];
@@ -111,19 +111,19 @@ fn main() {
     let zero = [0.0f32; 12];
     for _ in 0..50 {
         if env.step(&zero, &mut obs, &mut terms).is_err() {
-            panic!("env step failed");
+            panic!("{name} env step failed");
         }
     }
     let running = live() - before;
     let (a0, b0) = counts();
     for _ in 0..steps {
         if env.step(&zero, &mut obs, &mut terms).is_err() {
-            panic!("env step failed");
+            panic!("{name} env step failed");
         }
     }
     let (a1, b1) = counts();
     println!(
-        "Env: {built} B live after reset, {running} B after 1 s of the trot; \
+        "{name} Env: {built} B live after reset, {running} B after 1 s of the trot; \
          {:.2} allocations ({:.0} B) per control step",
         (a1 - a0) as f64 / steps as f64,
         (b1 - b0) as f64 / steps as f64
@@ -133,17 +133,35 @@ fn main() {
     let n = 64;
     let before = live();
     let Ok(mut sim) = BatchSim::new(&model, EnvOptions::default(), n, 1) else {
-        panic!("batch build failed");
+        panic!("{name} batch build failed");
     };
     if sim.reset(0).is_err() {
-        panic!("batch reset failed");
+        panic!("{name} batch reset failed");
     }
     let actions = vec![0.0f32; 12 * n];
     for _ in 0..50 {
         if sim.step(&actions).is_err() {
-            panic!("batch step failed");
+            panic!("{name} batch step failed");
         }
     }
     let per_env = (live() - before) / n;
-    println!("BatchSim of {n} envs: {per_env} B live per env after 1 s of the trot");
+    let (a0, _) = counts();
+    for _ in 0..50 {
+        if sim.step(&actions).is_err() {
+            panic!("{name} batch step failed");
+        }
+    }
+    let (a1, _) = counts();
+    println!(
+        "{name} BatchSim of {n} envs: {per_env} B live per env after 1 s of the trot; \
+         {:.2} allocations per batch step (all threads)",
+        (a1 - a0) as f64 / 50.0
+    );
+}
+
+fn main() {
+    // Criterion passes `--bench`; this binary takes no arguments.
+    for engine in [EngineKind::Tree, EngineKind::Rapier] {
+        measure(engine);
+    }
 }
