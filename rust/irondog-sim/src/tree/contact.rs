@@ -546,6 +546,12 @@ impl ContactSolver {
             let mut m = 0;
             for (i, b) in params.boxes.iter().enumerate() {
                 let (rot, pos) = (kin.rot[b.body], kin.pos[b.body]);
+                if !self
+                    .ground
+                    .may_touch(&(pos + rot * b.centre), b.half.norm(), params.margin)
+                {
+                    continue;
+                }
                 for k in 0..8 {
                     let p = pos + rot * b.corner(k);
                     if let Some(at) = self.ground.point(&p, params.margin) {

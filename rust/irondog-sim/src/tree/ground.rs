@@ -250,6 +250,16 @@ impl TreeGround {
         }
     }
 
+    /// Whether a shape within the ball of centre `c` and radius `radius` can come within
+    /// `margin` (m) of the ground: the ball's gap to a plane, or to the heightfield's highest
+    /// point.
+    pub fn may_touch(&self, c: &Vec3, radius: f64, margin: f64) -> bool {
+        match &self.kind {
+            Kind::Rough(r) => c.z - radius - r.top < margin,
+            _ => self.plane.distance(c) - radius < margin,
+        }
+    }
+
     /// The contact of the point `p` if its gap is below `margin` (m): on a plane its signed
     /// distance, on the heightfield the signed distance along the normal of the triangle under
     /// it (a vertical ray cast).
