@@ -84,7 +84,7 @@ fn spawn(
 /// What a rest on links measured.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Rest {
-    /// The trunk's motion over the last 0.5 s (m).
+    /// The trunk's motion over the last 0.5 s, or the last half of a shorter run (m).
     motion: f64,
     /// The deepest corner or foot penetration after 0.3 s (m).
     penetration: f64,
@@ -108,6 +108,8 @@ fn rest(ground: TreeGround, at: [f64; 2], angle: f64, seconds: f64) -> (Rest, [f
         Err(e) => panic!("the stepper builds: {e}"),
     };
     let n = (seconds / DT).round() as usize;
+    // The last 0.5 s, or the last half of a shorter run.
+    let window = 500.min(n / 2);
     let mut out = Rest {
         motion: 0.0,
         penetration: 0.0,
@@ -128,10 +130,10 @@ fn rest(ground: TreeGround, at: [f64; 2], angle: f64, seconds: f64) -> (Rest, [f
             Err(e) => panic!("step {k}: {e}"),
         };
         let p = Vec3::new(s.q()[0], s.q()[1], s.q()[2]);
-        if k == n - 500 {
+        if k == n - window {
             mark = p;
         }
-        if k > n - 500 {
+        if k > n - window {
             out.motion = out.motion.max((p - mark).norm());
         }
         if k >= 300 {
