@@ -195,3 +195,34 @@ fn the_seeded_mean_distance_converges_in_dt() -> Result<()> {
     }
     Ok(())
 }
+
+#[test]
+fn the_baseline_trots_on_every_terrain_on_the_tree_engine() -> Result<()> {
+    use irondog_sim::terrain::TerrainKind;
+    let m = model(EngineKind::Tree);
+    for terrain in [
+        TerrainKind::Flat,
+        TerrainKind::Rough,
+        TerrainKind::Slope,
+        TerrainKind::Tilt,
+    ] {
+        let opts = EnvOptions {
+            terrain,
+            ..EnvOptions::default()
+        };
+        let (env, fell) = run(&m, opts, 2, 100)?;
+        let w = env.world().expect("reset");
+        let p = w.trunk_position();
+        let below = p[2] - w.ground_height(p[0], p[1]);
+        println!(
+            "{terrain:?}: fell {fell}, x {:.3} m, trunk {below:.3} m above the ground",
+            p[0]
+        );
+        assert!(!fell, "{terrain:?}");
+        assert!(
+            below > 0.15,
+            "{terrain:?}: trunk {below} m above the ground"
+        );
+    }
+    Ok(())
+}

@@ -17,7 +17,8 @@ use irondog_core::names::Leg;
 use irondog_core::robot::RobotModel;
 use nalgebra::{Rotation3, UnitQuaternion};
 
-use super::contact::{ContactParams, Plane};
+use super::contact::ContactParams;
+use super::ground::TreeGround;
 use super::kinematics::{Kinematics, trunk_rotation};
 use super::model::{BASE_DOFS, GenVec, NB, NJ, NQ, NV, TreeModel, TreeParams};
 use super::servo_implicit::{TreeServos, servo_state, targets_for_joints};
@@ -26,7 +27,6 @@ use super::step::TreeStepper;
 use crate::error::{Error, Result};
 use crate::params::{CONTACT_TOLERANCE, Ground, MAX_SPEED, MAX_SPIN, WorldParams};
 use crate::physics::Physics;
-use crate::terrain::slope_height;
 
 /// The simulated robot on the tree engine.
 #[derive(Debug, Clone)]
@@ -75,12 +75,7 @@ impl TreeWorld {
         if params.fixed_trunk {
             return Err(unsupported("fixed trunk"));
         }
-        let plane = match &params.ground {
-            Ground::Flat => Plane::flat(),
-            Ground::Slope(cfg) => Plane::slope(cfg.slope_angle),
-            Ground::Rough(_) => return Err(unsupported("rough ground")),
-            Ground::Tilt(_) => return Err(unsupported("tilting platform")),
-        };
+        let ground = TreeGround::from_ground(&params.ground)?;
         let tree = TreeModel::new(model, &TreeParams::from_world(&params))?;
         let legs: [[f64; 3]; 4] = Leg::ALL.map(|leg| {
             let mut q = model.standing_q(leg);
@@ -103,10 +98,15 @@ impl TreeWorld {
                 q[3..7].copy_from_slice(&about_y(-cfg.slope_angle));
             }
             ground => {
-                let lift = feet
-                    .iter()
-                    .map(|f| flat_height(ground, f.x, f.y))
-                    .fold(0.0_f64, f64::max);
+                // On rough ground the robot is raised so that no standing foot starts below it
+                // (the tilting platform starts level).
+                let lift = match ground {
+                    Ground::Rough(h) => feet
+                        .iter()
+                        .map(|f| h.height_at(f.x, f.y))
+                        .fold(0.0_f64, f64::max),
+                    _ => 0.0,
+                };
                 q[2] = height + lift;
                 q[3] = 1.0;
             }
@@ -116,7 +116,7 @@ impl TreeWorld {
         }
         let mut contact = ContactParams::new(model);
         contact.friction = params.friction;
-        let stepper = TreeStepper::new(tree, plane, contact, params.dt, &q)?;
+        let stepper = TreeStepper::new(tree, ground, contact, params.dt, &q)?;
         let start = servo_state(stepper.model(), &q, &[0.0; NV], None)?;
         let servos = TreeServos::new(params.servo.clone(), params.tree_pd, &start.angle)?
             .with_strength(&params.servo_strength)?;
@@ -175,15 +175,6 @@ impl TreeWorld {
                 ),
             })
         }
-    }
-}
-
-/// The height of a ground that is not tilted or sloped under (x, y): flat 0, rough its
-/// heightfield.
-fn flat_height(ground: &Ground, x: f64, y: f64) -> f64 {
-    match ground {
-        Ground::Rough(h) => h.height_at(x, y),
-        _ => 0.0,
     }
 }
 
@@ -276,16 +267,20 @@ impl Physics for TreeWorld {
     }
 
     fn foot_contacts(&self) -> [bool; 4] {
-        let gap = self.stepper.contacts().gap;
         if self.steps == 0 {
-            let kin = self.kinematics();
+            // No step yet: the feet's gaps at the start.
             let r = self.model.config.legs.foot_radius;
-            let plane = self.stepper.contact_solver().plane();
-            return kin
+            let ground = self.stepper.ground();
+            return self
+                .kinematics()
                 .foot_positions(self.stepper.model())
-                .map(|c| plane.distance(&c) - r <= CONTACT_TOLERANCE);
+                .map(|c| {
+                    ground
+                        .sphere(&c, r, CONTACT_TOLERANCE)
+                        .is_some_and(|g| g.gap <= CONTACT_TOLERANCE)
+                });
         }
-        gap.map(|g| g <= CONTACT_TOLERANCE)
+        self.stepper.contacts().gap.map(|g| g <= CONTACT_TOLERANCE)
     }
 
     fn foot_velocities(&self) -> [[f64; 3]; 4] {
@@ -301,10 +296,7 @@ impl Physics for TreeWorld {
     }
 
     fn ground_height(&self, x: f64, y: f64) -> f64 {
-        match &self.params.ground {
-            Ground::Slope(cfg) => slope_height(cfg, x),
-            ground => flat_height(ground, x, y),
-        }
+        self.stepper.ground().height_at(x, y)
     }
 
     fn joint_positions(&self) -> [f64; 12] {
