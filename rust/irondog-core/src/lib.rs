@@ -8,6 +8,7 @@ pub mod error;
 pub mod gait;
 pub mod kinematics;
 pub mod names;
+pub mod reward;
 pub mod robot;
 pub mod sixbar;
 pub mod task;

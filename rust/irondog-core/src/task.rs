@@ -1,11 +1,13 @@
-//! The trot task's settings (the `[task]` table) and its observation and reward layouts: the
-//! single definition of what an observation holds and which reward terms exist, exported to
-//! Python. The physics crate computes them; this module only describes them.
+//! The trot task's settings (the `[task]` table) and its observation layout: the single
+//! definition of what an observation holds, exported to Python with the reward terms of
+//! [`crate::reward`] (re-exported here). The physics crate computes them; this module only
+//! describes them.
 
 pub use crate::config::task::{
-    ActionConfig, CommandConfig, CommandRanges, REWARD_TERMS, RandomizationConfig, RewardConfig,
-    RewardScales, SensorConfig, TaskConfig, TerminationConfig, TerrainConfig,
+    ActionConfig, CommandConfig, CommandRanges, RandomizationConfig, RewardConfig, RewardScales,
+    SensorConfig, TaskConfig, TerminationConfig, TerrainConfig,
 };
+pub use crate::reward::{N_REWARD_TERMS, REWARD_TERMS};
 
 /// One field of the observation vector.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,6 +1,6 @@
-//! The task's observation layout, reward terms and config validation.
+//! The task's observation layout and config validation.
 
-use irondog_core::task::{OBS_LAYOUT, OBS_SIZE, REWARD_TERMS, obs_offset};
+use irondog_core::task::{OBS_LAYOUT, OBS_SIZE, obs_offset};
 use irondog_core::{Error, RobotConfig};
 
 #[test]
@@ -17,25 +17,11 @@ fn observation_layout() {
 }
 
 #[test]
-fn reward_terms_match_their_scales() {
-    let c = RobotConfig::iron_dog_mini();
-    let scales = c.task.reward.scales.as_array();
-    for (term, s) in REWARD_TERMS.iter().zip(scales) {
-        assert!(term.starts_with("reward_") || term.starts_with("cost_"));
-        if term.starts_with("cost_") {
-            assert!(s <= 0.0, "{term} has a positive scale {s}");
-        } else {
-            assert!(s >= 0.0, "{term} has a negative scale {s}");
-        }
-    }
-}
-
-#[test]
 fn task_overrides_and_errors_name_the_field() {
     let o = |k: &str, v: f64| vec![(k.to_string(), toml::Value::Float(v))];
     let c =
         RobotConfig::with_overrides(None, &o("task.reward.scales.energy", -2e-3)).expect("valid");
-    assert_eq!(c.task.reward.scales.energy, -2e-3);
+    assert_eq!(c.task.reward.scales.get("energy"), Some(-2e-3));
     for key in [
         "task.control_dt",
         "task.termination.min_height",

@@ -10,6 +10,7 @@ use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics;
 use irondog_core::names::Leg;
+use irondog_core::reward::earned;
 use irondog_core::task::{CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{Quaternion, UnitQuaternion, Vector3};
 
@@ -25,8 +26,7 @@ use crate::task::{
 };
 use crate::terrain::{Heightfield, TerrainKind};
 
-/// The number of reward terms (`REWARD_TERMS`).
-pub const N_REWARD_TERMS: usize = 8;
+pub use irondog_core::reward::N_REWARD_TERMS;
 
 /// How an [`Env`] is set up.
 #[derive(Debug, Clone, PartialEq)]
@@ -575,12 +575,8 @@ impl Env {
         let terminated = fallen_at(&self.cfg, &state, &rpy);
         let mut reward = 0.0f32;
         for (i, (out, t)) in reward_terms_out.iter_mut().zip(terms).enumerate() {
-            // The alive bonus is earned only by steps that do not end in a fall.
-            *out = if terminated && i == N_REWARD_TERMS - 1 {
-                0.0
-            } else {
-                t as f32
-            };
+            // A term whose `when_terminated` is false (the alive bonus) is not earned by a fall.
+            *out = if earned(i, terminated) { t as f32 } else { 0.0 };
             reward += *out;
         }
         obs_out.copy_from_slice(&obs);

@@ -6,6 +6,7 @@ use irondog_core::RobotModel;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_core::kinematics::leg_ik_clamped;
 use irondog_core::names::Leg;
+use irondog_core::reward::{N_REWARD_TERMS, RewardInputs, weighted_terms};
 use irondog_core::task::{ActionConfig, CommandRanges, OBS_SIZE, TaskConfig};
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -156,8 +157,9 @@ pub fn joint_targets(
     }
 }
 
-/// The reward terms of one control step, weighted, in `REWARD_TERMS` order; the reward is their
-/// sum. `standing_height` is the trunk height of the standing pose above the ground (m).
+/// The reward terms of one control step, weighted, in `REWARD_TERMS` order (before the
+/// terminating step's rule, [`irondog_core::reward::earned`]); the reward is their sum.
+/// `standing_height` is the trunk height of the standing pose above the ground (m).
 pub fn reward_terms(
     cfg: &TaskConfig,
     s: &TaskState,
@@ -165,7 +167,7 @@ pub fn reward_terms(
     action: &[f64; 12],
     prev_action: &[f64; 12],
     standing_height: f64,
-) -> [f64; 8] {
+) -> [f64; N_REWARD_TERMS] {
     let rpy = roll_pitch_yaw(&s.trunk_rotation);
     reward_terms_at(cfg, s, &rpy, cmd, action, prev_action, standing_height)
 }
@@ -179,43 +181,26 @@ pub(crate) fn reward_terms_at(
     action: &[f64; 12],
     prev_action: &[f64; 12],
     standing_height: f64,
-) -> [f64; 8] {
-    let r = &cfg.reward;
+) -> [f64; N_REWARD_TERMS] {
     let [roll, pitch, yaw] = *rpy;
     // Velocity in the heading frame (yaw removed), as the command is given.
     let (sy, cy) = yaw.sin_cos();
     let v = s.trunk_linvel;
-    let (vx, vy) = (cy * v.x + sy * v.y, -sy * v.x + cy * v.y);
-    let lin_err = (cmd.vx - vx).powi(2) + (cmd.vy - vy).powi(2);
-    let yaw_err = (cmd.yaw_rate - s.trunk_angvel.z).powi(2);
-    let height = s.trunk_position.z - s.ground_height - standing_height;
-    let energy: f64 = s
-        .servo_torque
-        .iter()
-        .zip(&s.servo_velocity)
-        .map(|(t, w)| (t * w).abs())
-        .sum();
-    let rate: f64 = action
-        .iter()
-        .zip(prev_action)
-        .map(|(a, b)| (a - b).powi(2))
-        .sum();
-    let slip: f64 = (0..4)
-        .filter(|&l| s.foot_contact[l])
-        .map(|l| s.foot_velocity[l].x.powi(2) + s.foot_velocity[l].y.powi(2))
-        .sum();
-    let values = [
-        (-lin_err / (r.tracking_sigma * r.tracking_sigma)).exp(),
-        (-yaw_err / (r.yaw_tracking_sigma * r.yaw_tracking_sigma)).exp(),
-        roll * roll + pitch * pitch,
-        height * height,
-        energy,
-        rate,
-        slip,
-        1.0,
-    ];
-    let scales = r.scales.as_array();
-    std::array::from_fn(|i| scales[i] * values[i])
+    let inputs = RewardInputs {
+        lin_vel: [cy * v.x + sy * v.y, -sy * v.x + cy * v.y],
+        yaw_rate: s.trunk_angvel.z,
+        command: *cmd,
+        roll,
+        pitch,
+        height_error: s.trunk_position.z - s.ground_height - standing_height,
+        servo_torque: s.servo_torque,
+        servo_velocity: s.servo_velocity,
+        action: *action,
+        prev_action: *prev_action,
+        foot_contact: s.foot_contact,
+        foot_velocity: s.foot_velocity.map(|f| [f.x, f.y]),
+    };
+    weighted_terms(&inputs, &cfg.reward)
 }
 
 /// Whether the robot has fallen: trunk below `min_height` above the ground, or |roll| or

@@ -1,59 +1,89 @@
-//! The trot task's config (the `[task]` table) and the reward terms its scales are named after;
-//! the observation layout is in [`crate::task`].
+//! The trot task's config (the `[task]` table); the reward terms its scales are named after are
+//! in [`crate::reward`], the observation layout in [`crate::task`].
 
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Result, check_positive, check_value};
+use crate::reward::{N_REWARD_TERMS, REWARD_SCALE_KEYS, REWARD_TABLE};
 
-/// The reward terms, in order: `reward_*` add, `cost_*` subtract (their scales are negative).
-/// Each is logged as `info["reward/<term>"]`; the reward is their sum.
-pub const REWARD_TERMS: [&str; 8] = [
-    "reward_tracking_lin_vel",
-    "reward_tracking_yaw_rate",
-    "cost_orientation",
-    "cost_height",
-    "cost_energy",
-    "cost_action_rate",
-    "cost_foot_slip",
-    "reward_alive",
-];
-
-/// The weight of each reward term (the `[task.reward.scales]` table). A term's contribution per
-/// control step is `scale · value`, with the values below; costs have negative scales.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RewardScales {
-    /// exp(−|v_xy,cmd − v_xy|² / σ²) (1). Default 1.0.
-    pub tracking_lin_vel: f64,
-    /// exp(−(ω_cmd − ω_z)² / σ_ω²) (1). Default 0.5.
-    pub tracking_yaw_rate: f64,
-    /// roll² + pitch² (rad²). Default −1.0.
-    pub orientation: f64,
-    /// (trunk height − standing height)² (m²). Default −50.0.
-    pub height: f64,
-    /// Σ|τ·ω| over the 12 servos (W). Default −1e-3.
-    pub energy: f64,
-    /// |a − a_prev|² over the 12 action components (1). Default −0.01.
-    pub action_rate: f64,
-    /// Σ over feet in contact of |v_foot,xy|² ((m/s)²). Default −1.0.
-    pub foot_slip: f64,
-    /// 1 per control step while not terminated (1). Default 0.2.
-    pub alive: f64,
-}
+/// The weight of each reward term (the `[task.reward.scales]` table): one number per entry of
+/// [`REWARD_TABLE`], under the term's key (`tracking_lin_vel`, ..., `alive`); every key is
+/// required and no other is allowed. Each key's unit, meaning and default are its entry's `doc`
+/// and `default_scale` (docs/envs.md lists them); costs have negative scales.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RewardScales([f64; N_REWARD_TERMS]);
 
 impl RewardScales {
-    /// The scales in [`REWARD_TERMS`] order.
-    pub fn as_array(&self) -> [f64; 8] {
-        [
-            self.tracking_lin_vel,
-            self.tracking_yaw_rate,
-            self.orientation,
-            self.height,
-            self.energy,
-            self.action_rate,
-            self.foot_slip,
-            self.alive,
-        ]
+    /// The scales in [`REWARD_TABLE`] order.
+    pub fn as_array(&self) -> [f64; N_REWARD_TERMS] {
+        self.0
+    }
+
+    /// The scale under `key` (`task.reward.scales.<key>`), if there is such a term.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        REWARD_SCALE_KEYS
+            .iter()
+            .position(|k| *k == key)
+            .map(|i| self.0[i])
+    }
+
+    /// Every term's `default_scale`: the shipped config's scales.
+    pub fn defaults() -> RewardScales {
+        RewardScales(std::array::from_fn(|i| REWARD_TABLE[i].default_scale))
+    }
+}
+
+impl Serialize for RewardScales {
+    fn serialize<S: serde::Serializer>(
+        &self,
+        serializer: S,
+    ) -> std::result::Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(N_REWARD_TERMS))?;
+        for (key, v) in REWARD_SCALE_KEYS.iter().zip(&self.0) {
+            map.serialize_entry(key, v)?;
+        }
+        map.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for RewardScales {
+    fn deserialize<D: serde::Deserializer<'de>>(
+        deserializer: D,
+    ) -> std::result::Result<Self, D::Error> {
+        struct Scales;
+        impl<'de> serde::de::Visitor<'de> for Scales {
+            type Value = RewardScales;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                write!(
+                    f,
+                    "a table of the reward scales {}",
+                    REWARD_SCALE_KEYS.join(", ")
+                )
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut map: A,
+            ) -> std::result::Result<RewardScales, A::Error> {
+                use serde::de::Error as _;
+                let mut values: [Option<f64>; N_REWARD_TERMS] = [None; N_REWARD_TERMS];
+                while let Some(key) = map.next_key::<String>()? {
+                    let Some(i) = REWARD_SCALE_KEYS.iter().position(|k| *k == key) else {
+                        return Err(A::Error::unknown_field(&key, &REWARD_SCALE_KEYS));
+                    };
+                    if values[i].is_some() {
+                        return Err(A::Error::duplicate_field(REWARD_SCALE_KEYS[i]));
+                    }
+                    values[i] = Some(map.next_value()?);
+                }
+                let mut out = [0.0; N_REWARD_TERMS];
+                for (i, v) in values.into_iter().enumerate() {
+                    out[i] = v.ok_or_else(|| A::Error::missing_field(REWARD_SCALE_KEYS[i]))?;
+                }
+                Ok(RewardScales(out))
+            }
+        }
+        deserializer.deserialize_map(Scales)
     }
 }
 
@@ -388,10 +418,7 @@ impl TaskConfig {
                 "[min, max] control steps with min <= max <= 10",
             )?;
         }
-        for (name, v) in REWARD_TERMS.iter().zip(self.reward.scales.as_array()) {
-            let key = name
-                .trim_start_matches("reward_")
-                .trim_start_matches("cost_");
+        for (key, v) in REWARD_SCALE_KEYS.iter().zip(self.reward.scales.as_array()) {
             check_value(
                 &format!("task.reward.scales.{key}"),
                 v,
