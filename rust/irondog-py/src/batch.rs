@@ -520,7 +520,7 @@ impl BatchSim {
         self.reward.clone_ref(py)
     }
 
-    /// Reward terms of the last step, (N, 8) float32 in `REWARD_TERMS` order (reused array).
+    /// Reward terms of the last step, (N, len(REWARD_TERMS)) float32 (reused array).
     #[getter]
     fn reward_terms(&self, py: Python<'_>) -> Py<PyArray2<f32>> {
         self.reward_terms.clone_ref(py)

@@ -281,7 +281,7 @@ impl BatchSim {
         &self.reward
     }
 
-    /// Reward terms of the last step, N × 8 (`REWARD_TERMS` order).
+    /// Reward terms of the last step, N × `N_REWARD_TERMS` (`REWARD_TERMS` order).
     pub fn reward_terms(&self) -> &[f32] {
         &self.reward_terms
     }
