@@ -263,6 +263,13 @@ impl ServoBank {
         }
     }
 
+    /// Servo `i`'s torque bounds [lo, hi] (N·m) at shaft speed `omega` (rad/s), its strength
+    /// applied; `None` if there is no servo `i`.
+    pub fn torque_bounds(&self, i: usize, omega: f64) -> Option<[f64; 2]> {
+        let k = *self.strength.get(i)?;
+        Some(self.params.torque_bounds(omega).map(|b| b * k))
+    }
+
     /// The torque (N·m) of servo `i` at its shaft angle and speed; `None` if there is no
     /// servo `i`.
     pub fn torque(&self, i: usize, angle: f64, omega: f64) -> Option<f64> {

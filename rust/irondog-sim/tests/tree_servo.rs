@@ -481,3 +481,64 @@ fn explicit_servos_match_the_rapier_world() {
         "the explicit law adds to M"
     );
 }
+
+/// The drop (m) and the command's swing (rad) of the saturation test.
+const DROP: f64 = 0.05;
+const AMP: f64 = 0.3;
+
+/// (d) Servos driven hard into saturation (the robot dropped 5 cm onto flat ground, its
+/// commands flipping ±0.3 rad about the standing pose every 0.2 s, half strength on the
+/// front-left leg) never apply or report a torque beyond their
+/// bounds at the start-of-step speed, with the implicit PD at 5 and 10 ms: an implicit servo
+/// whose τ⁺ leaves them is re-solved explicit at the bound. The re-solve path is exercised.
+#[test]
+fn a_saturated_implicit_servo_never_exceeds_its_bounds() {
+    let robot = RobotModel::default();
+    for dt in [5e-3, 10e-3] {
+        let t = build(&robot, &TreeParams::from_world(&WorldParams::new(&robot)));
+        let mut q = touching(&robot, &t);
+        q[2] += DROP;
+        let mut strength = [1.0; 12];
+        strength[..3].copy_from_slice(&[0.5; 3]);
+        let mut sv = match servos(&t, servo_params(&robot), IMPLICIT, &q).with_strength(&strength) {
+            Ok(s) => s,
+            Err(e) => panic!("strength: {e}"),
+        };
+        let mut s = stepper(t, &robot, dt, &q);
+        let (mut forced, mut worst) = (0, 0.0_f64);
+        for i in 0..(1.0 / dt).round() as usize {
+            // Every 0.2 s the command flips by ±0.8 rad about the standing targets.
+            let sign = if (i as f64 * dt / 0.2) as usize % 2 == 0 {
+                1.0
+            } else {
+                -1.0
+            };
+            let base = servos(s.model(), servo_params(&robot), IMPLICIT, &q);
+            let cmd: [f64; 12] =
+                std::array::from_fn(|j| base.bank().active_targets()[j] + sign * AMP);
+            if let Err(e) = sv.command(&cmd) {
+                panic!("{e}");
+            }
+            if let Err(e) = s.step_with_servos(&[0.0; NV], &mut sv) {
+                panic!("dt {dt} step {i}: {e}");
+            }
+            forced += sv.forced().iter().filter(|f| **f).count();
+            let tau = sv.torques(s.v());
+            for (j, &x) in tau.iter().enumerate() {
+                let Some([lo, hi]) = sv.bank().torque_bounds(j, sv.state().speed[j]) else {
+                    panic!("servo {j}");
+                };
+                assert!(
+                    (lo..=hi).contains(&x),
+                    "dt {dt} step {i} servo {j}: {x} outside [{lo}, {hi}]"
+                );
+                worst = worst.max(x.abs() / (strength[j] * robot_stall()));
+            }
+        }
+        println!(
+            "dt {:.0} ms: {forced} servo-steps forced, |τ|/stall ≤ {worst}",
+            dt * 1e3
+        );
+        assert!(forced > 0, "the re-solve never ran at {dt}");
+    }
+}

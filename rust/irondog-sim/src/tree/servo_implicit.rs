@@ -41,7 +41,17 @@
 //!
 //! A servo is integrated implicitly when its start-of-step torque kp·e − kd·θ̇ lies within its
 //! torque–speed bounds ([`ServoBank::torque_split`]); otherwise it applies the explicit clamped
-//! torque (the bound) and adds nothing to the matrix. The switch is decided once per step.
+//! torque (the bound) and adds nothing to the matrix.
+//!
+//! # Saturation within the step
+//! The torque an implicit servo applies over the step, τ⁺ = τ₀ − c·aᵀ·v⁺, is known only after
+//! the solve, and can leave the bounds its start-of-step torque was within (a hard command
+//! drives τ⁺ past stall). So after each solve the stepper asks [`TreeServos::force_saturated`]
+//! which implicit servos' τ⁺ left their bounds (at the start-of-step speed, strength applied);
+//! those are made explicit at the bound they crossed, the pre-step state is put back and the
+//! step is solved again. The forced set only grows within a step, so at most twelve re-solves
+//! end with every servo within its bounds; it is cleared at the next step
+//! ([`TreeServos::clear_forced`]).
 
 use super::armature::ArmatureTerms;
 use super::model::{BASE_DOFS, GenMat, GenVec, NJ, NQ, TreeModel};
@@ -149,6 +159,9 @@ pub struct TreeServos {
     force: [f64; NJ],
     /// Per servo, the implicit damping c = kd + ½·k·dt (N·m·s/rad); 0 if explicit.
     damping: [f64; NJ],
+    /// Per servo, the bound (N·m) it is held at, explicit, in this step's next solve: set when
+    /// its implicit τ⁺ left its bounds (see the module doc).
+    forced: [Option<f64>; NJ],
 }
 
 impl TreeServos {
@@ -171,6 +184,7 @@ impl TreeServos {
             tau0: [0.0; NJ],
             force: [0.0; NJ],
             damping: [0.0; NJ],
+            forced: [None; NJ],
         })
     }
 
@@ -210,6 +224,41 @@ impl TreeServos {
         self.damping.map(|c| c > 0.0)
     }
 
+    /// Whether each servo was forced explicit at a bound in the last step because its implicit
+    /// torque left the bounds (see the module doc).
+    pub fn forced(&self) -> [bool; NJ] {
+        self.forced.map(|f| f.is_some())
+    }
+
+    /// Forget the forced set (the stepper calls it before a step's first solve).
+    pub fn clear_forced(&mut self) {
+        self.forced = [None; NJ];
+    }
+
+    /// After a solve to the end-of-step velocity `v`: hold every implicit servo whose torque
+    /// τ⁺ = τ₀ − c·aᵀ·v lies outside its bounds at the start-of-step speed at the bound it
+    /// crossed, explicit, in the next [`TreeServos::load`]. Returns how many servos were
+    /// added (0: the step stands).
+    pub fn force_saturated(&mut self, v: &GenVec) -> usize {
+        let tau = self.torques(v);
+        let mut added = 0;
+        for (j, &t) in tau.iter().enumerate() {
+            if self.damping[j] == 0.0 {
+                continue;
+            }
+            let [lo, hi] = self
+                .bank
+                .torque_bounds(j, self.state.speed[j])
+                .unwrap_or([0.0; 2]);
+            if !(lo..=hi).contains(&t) {
+                // A NaN τ⁺ (a blown-up solve) is held at 0, as the explicit law does.
+                self.forced[j] = Some(if t.is_nan() { 0.0 } else { t.clamp(lo, hi) });
+                added += 1;
+            }
+        }
+        added
+    }
+
     /// Each servo's shaft torque (N·m) over the last step, for the end-of-step velocity `v`
     /// (the stepper's v after the step): τ₀ − c·aᵀ·v for an implicit servo, the clamped
     /// torque for an explicit one.
@@ -232,7 +281,8 @@ impl TreeServos {
 
     /// Add the servos' terms of a step of `dt` at (q, v) to the mass matrix `h` and the
     /// right-hand side `rhs` (generalized forces): the explicit clamped torques, or for an
-    /// unsaturated servo under [`PdIntegration::Implicit`] the implicit PD of the module doc.
+    /// unsaturated servo under [`PdIntegration::Implicit`] the implicit PD of the module doc
+    /// (a servo forced by [`TreeServos::force_saturated`] applies its bound, explicit).
     /// `arm` supplies the knee ratios when the model has armature. An `Unstable` error if the
     /// six-bar cannot be evaluated; `h` and `rhs` are then unchanged.
     #[allow(
@@ -258,9 +308,10 @@ impl TreeServos {
         let targets = self.bank.active_targets();
         for j in 0..NJ {
             let (th, w) = (st.angle[j], st.speed[j]);
-            let (tau0, c) = match self.integration {
-                PdIntegration::Explicit => (self.bank.torque(j, th, w).unwrap_or(0.0), 0.0),
-                PdIntegration::Implicit => match self.bank.torque_split(j, th, w, kd) {
+            let (tau0, c) = match (self.integration, self.forced[j]) {
+                (_, Some(bound)) => (bound, 0.0),
+                (PdIntegration::Explicit, None) => (self.bank.torque(j, th, w).unwrap_or(0.0), 0.0),
+                (PdIntegration::Implicit, None) => match self.bank.torque_split(j, th, w, kd) {
                     Some((kp_e, true)) => {
                         let e = targets[j] - th;
                         let k = if deadband == 0.0 || e.abs() > deadband {

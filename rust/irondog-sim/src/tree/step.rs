@@ -222,25 +222,44 @@ impl TreeStepper {
         self.advance(tau, Some(servos))
     }
 
-    fn advance(&mut self, tau: &GenVec, servos: Option<&mut TreeServos>) -> Result<Contacts> {
+    fn advance(&mut self, tau: &GenVec, mut servos: Option<&mut TreeServos>) -> Result<Contacts> {
         let m = &self.model;
         let kin = Kinematics::new(m, &self.q, &self.v);
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
-        let mut h = mass_matrix(m, &kin, &arm);
+        let h0 = mass_matrix(m, &kin, &arm);
         let bias = bias_forces(m, &kin, &arm);
-        let mut rhs: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
-        if let Some(servos) = servos {
-            servos.load(m, &self.q, &self.v, &arm, self.dt, &mut h, &mut rhs)?;
-        }
-        let factors = Ltdl::factor(&h, &m.dof_parent)?;
-        let acc = factors.solve(&rhs);
-        let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
+        let rhs0: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
         let last = self.contacts.warm_start();
         self.contacts.set_time(self.time, self.dt);
         let joints: [f64; NJ] = std::array::from_fn(|j| self.q[7 + j]);
-        let contacts = self
-            .contacts
-            .solve(m, &joints, &kin, &factors, self.dt, &mut v);
+        if let Some(s) = servos.as_mut() {
+            s.clear_forced();
+        }
+        // A servo whose implicit torque leaves its bounds is forced explicit at the bound and
+        // the step solved again from the same start (`servo_implicit`, "Saturation within the
+        // step"): the forced set grows each pass, so NJ re-solves at most.
+        let mut pass = 0;
+        let (v, contacts) = loop {
+            let (mut h, mut rhs) = (h0, rhs0);
+            if let Some(s) = servos.as_mut() {
+                s.load(m, &self.q, &self.v, &arm, self.dt, &mut h, &mut rhs)?;
+            }
+            let factors = Ltdl::factor(&h, &m.dof_parent)?;
+            let acc = factors.solve(&rhs);
+            let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
+            let contacts = self
+                .contacts
+                .solve(m, &joints, &kin, &factors, self.dt, &mut v);
+            let resolve = match servos.as_mut() {
+                Some(s) if pass < NJ => s.force_saturated(&v) > 0,
+                _ => false,
+            };
+            if !resolve {
+                break (v, contacts);
+            }
+            self.contacts.restore(last);
+            pass += 1;
+        };
         let q = integrate(&self.q, &v, self.dt);
         if q.iter().chain(&v).any(|x| !x.is_finite()) {
             self.contacts.restore(last);
