@@ -17,6 +17,7 @@ __all__ = [
     "OBS_LAYOUT",
     "OBS_SIZE",
     "PHYSICS_ENGINES",
+    "REWARD_TABLE",
     "REWARD_TERMS",
     "BatchSim",
     "Robot",
@@ -53,6 +54,8 @@ DEFAULT_CONFIG_TOML: str
 OBS_LAYOUT: list[tuple[str, int, str, str]]
 OBS_SIZE: int
 REWARD_TERMS: list[str]
+# (name, scale key, what the value is with its unit, whether a falling step earns it)
+REWARD_TABLE: list[tuple[str, str, str, bool]]
 PHYSICS_ENGINES: list[str]
 GAIT_PATTERNS: list[str]
 GAIT_PRESETS: list[str]

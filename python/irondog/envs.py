@@ -704,36 +704,22 @@ def _action_table(foot_scale: float, joint_scale: float) -> str:
     return "\n".join(rows)
 
 
-_TERM_DOCS: dict[str, str] = {
-    "reward_tracking_lin_vel": (
-        "exp(−|v_cmd − v|² / σ²) with v the trunk's (x, y) velocity in the heading frame and "
-        "σ = `task.reward.tracking_sigma` = {tracking_sigma} m/s"
-    ),
-    "reward_tracking_yaw_rate": (
-        "exp(−(ω_cmd − ω_z)² / σ²) with σ = `task.reward.yaw_tracking_sigma` = "
-        "{yaw_tracking_sigma} rad/s"
-    ),
-    "cost_orientation": "(roll² + pitch²) of the trunk (rad²)",
-    "cost_height": "(trunk height above the ground − the standing height)² (m²)",
-    "cost_energy": "Σ |servo torque × servo speed| over the 12 servos (W)",
-    "cost_action_rate": "Σ (action − previous action)² over the 12 components",
-    "cost_foot_slip": "Σ over the feet in contact of their horizontal speed² (m²/s²)",
-    "reward_alive": "1 on every step that does not end in a fall (0 on the falling step)",
-}
-
-
 def _rewards_list(reward: dict[str, Any]) -> str:
+    """The terms of ``_native.REWARD_TABLE`` (declared once, in irondog-core's ``reward.rs``)
+    with the scales and kernel widths of ``reward`` (a config's ``task.reward`` table)."""
     lines = []
-    for term in _native.REWARD_TERMS:
-        key = term.split("_", 1)[1]
+    for term, key, text, when_terminated in _native.REWARD_TABLE:
         scale = _fmt(float(reward["scales"][key]))
-        text = _TERM_DOCS[term].format(
-            tracking_sigma=_fmt(float(reward["tracking_sigma"])),
-            yaw_tracking_sigma=_fmt(float(reward["yaw_tracking_sigma"])),
-        )
+        falls = "" if when_terminated else "; not earned by a step that ends in a fall"
         lines.append(
-            f"- `{term}` (info `reward/{term}`): `task.reward.scales.{key}` = {scale} × {text}."
+            f"- `{term}` (info `reward/{term}`): `task.reward.scales.{key}` = {scale} × {text}"
+            f"{falls}."
         )
+    lines.append(
+        f"\nThe kernel widths: `task.reward.tracking_sigma` = "
+        f"{_fmt(float(reward['tracking_sigma']))} m/s, `task.reward.yaw_tracking_sigma` = "
+        f"{_fmt(float(reward['yaw_tracking_sigma']))} rad/s."
+    )
     return "\n".join(lines)
 
 

@@ -83,7 +83,7 @@ pub const REWARD_TABLE: &[RewardTerm] = &[
     RewardTerm {
         name: "cost_orientation",
         key: "orientation",
-        doc: "roll² + pitch² of the trunk (rad²)",
+        doc: "(roll² + pitch²) of the trunk (rad²)",
         default_scale: -1.0,
         when_terminated: true,
         value: |i, _| i.roll * i.roll + i.pitch * i.pitch,
@@ -140,7 +140,7 @@ pub const REWARD_TABLE: &[RewardTerm] = &[
     RewardTerm {
         name: "reward_alive",
         key: "alive",
-        doc: "1 per control step that does not end in a fall (1)",
+        doc: "1 per control step (1)",
         default_scale: 0.2,
         when_terminated: false,
         value: |_, _| 1.0,

@@ -29,6 +29,11 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBS_LAYOUT", layout)?;
     m.add("OBS_SIZE", irondog_core::task::OBS_SIZE)?;
     m.add("REWARD_TERMS", irondog_core::task::REWARD_TERMS.to_vec())?;
+    let table: Vec<(&str, &str, &str, bool)> = irondog_core::reward::REWARD_TABLE
+        .iter()
+        .map(|t| (t.name, t.key, t.doc, t.when_terminated))
+        .collect();
+    m.add("REWARD_TABLE", table)?;
     m.add(
         "PHYSICS_ENGINES",
         irondog_core::config::EngineKind::NAMES.to_vec(),
