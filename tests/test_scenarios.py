@@ -30,20 +30,7 @@ ENGINES = pytest.mark.parametrize("physics", ["rapier", "tree"])
 which only rapier has so far)."""
 
 
-@pytest.mark.parametrize(
-    "physics",
-    [
-        "rapier",
-        pytest.param(
-            "tree",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="the tree engine's stance feet slide in the yaw case (+yaw 2.04 mm, over "
-                "the 2 mm bar; docs/scenarios.md, On the tree engine)",
-            ),
-        ),
-    ],
-)
+@ENGINES
 def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path, physics: str) -> None:
     res = run("body_pose", quick=True, plot=tmp_path / "bp.png", physics=physics)
     assert res.physics == physics

@@ -111,12 +111,12 @@ pub struct WorldParams {
     pub joint_offset: [f64; 12],
     /// How the servo law is integrated. Default [`ServoIntegration::Explicit`].
     pub servo_integration: ServoIntegration,
-    /// Anchored foot friction (rapier only): `Some(β)` gives each touching foot an anchor on
-    /// the ground and asks rapier's friction constraint for the tangential velocity −β·d/dt
-    /// that brings the foot's contact point back over it (d its offset from the anchor), so
-    /// that friction's velocity errors do not add up into creep; a foot whose friction is at
-    /// the Coulomb limit slides and its anchor follows it. `None`: rapier's friction alone (it
-    /// holds no anchor).
+    /// Anchored foot friction (both engines; the tree's in `tree::contact`): `Some(β)` gives
+    /// each touching foot an anchor on the ground and asks the friction constraint for the
+    /// tangential velocity −β·d/dt that brings the foot's contact point back over it (d its
+    /// offset from the anchor), so that friction's velocity errors do not add up into creep; a
+    /// foot whose friction is at the Coulomb limit slides and its anchor follows it. `None`:
+    /// friction alone (no anchor).
     pub foot_anchor: Option<f64>,
     /// The engine that builds and steps the world. Default: the config's `physics.engine`.
     pub engine: EngineKind,

@@ -358,8 +358,9 @@ fn the_held_robot_rests_on_the_slope_and_the_rough_ground() {
 #[test]
 fn feet_ride_the_tilting_platform() {
     // At the default 15° the held robot's least loaded front foot reaches the Coulomb limit
-    // while the platform eases in and slides (0.9 mm; the solve then ends at its sweep cap and
-    // the other feet creep up to 1.4 mm): the platform's velocity is tested at 5°.
+    // while the platform eases in and slides (1.0 mm; the solve then ends at its sweep cap; the
+    // other feet, anchored, stick to 0.039 mm, 1.4 mm before the anchors): the platform's
+    // velocity is tested at 5°.
     let mut cfg = RobotConfig::iron_dog_mini().task.terrain;
     cfg.tilt_amplitude = 5f64.to_radians();
     let ground = tree_ground(&Ground::Tilt(cfg.clone()));

@@ -12,6 +12,14 @@
 //!   dissipative one within the Coulomb disc |λ_t| ≤ μ·λ_n: it stops the slip if it can, and
 //!   otherwise lies on the disc's edge opposite to the slip velocity (maximal dissipation).
 //!   Limits are frictionless (one row).
+//! - Anchored stance feet ([`ContactParams::foot_anchor`], as the rapier world's
+//!   `WorldParams::foot_anchor`): a foot that pushed on the ground in a step without reaching
+//!   the Coulomb limit gets an anchor at the start of the next: its sphere's material point that
+//!   touches (tibia frame) and the ground point (ground frame, which the tilt platform carries).
+//!   While anchored, its tangential rows ask for u_t = −β·d/dt, d the tangential offset of the
+//!   material point from the ground point, so that friction's velocity errors don't add up
+//!   into creep (a rolling sphere's material point stays put to r·θ³/6). A foot at the limit
+//!   (|λ_t| ≥ 0.98·μ·λ_n) slides and its anchor follows it; one that stops pushing loses it.
 //! - Position correction (Baumgarte): b = d/dt while the gap is open (a speculative constraint:
 //!   it may close the gap in this step but not overshoot it) and b = β·d/dt in penetration
 //!   ([`ContactParams::baumgarte`], default 0.2 of the depth removed per step). A contact is
@@ -211,6 +219,11 @@ pub struct ContactParams {
     /// A limit whose gap is below this (rad) is active (speculative while positive); default
     /// 0.02.
     pub limit_margin: f64,
+    /// Anchored stance feet: `Some(β)` (in (0, 1]) asks each anchored foot's friction rows for
+    /// the tangential velocity −β·d/dt back over its anchor (d its tangential offset);
+    /// `None`: friction alone. Default `Some(`[`crate::params::FOOT_ANCHOR_GAIN`]`)` (0.5), as
+    /// `WorldParams::foot_anchor`.
+    pub foot_anchor: Option<f64>,
 }
 
 impl ContactParams {
@@ -231,6 +244,7 @@ impl ContactParams {
             }),
             joint_limits: true,
             limit_margin: 0.02,
+            foot_anchor: Some(crate::params::FOOT_ANCHOR_GAIN),
         }
     }
 
@@ -266,6 +280,11 @@ impl ContactParams {
         }
         if !nonneg(self.limit_margin) {
             return bad("limit_margin", ">= 0", self.limit_margin.to_string());
+        }
+        if let Some(b) = self.foot_anchor
+            && !(b > 0.0 && b <= 1.0)
+        {
+            return bad("foot_anchor", "None or Some(β), β in (0, 1]", b.to_string());
         }
         for (i, b) in self.boxes.iter().enumerate() {
             if b.body >= NB
@@ -400,6 +419,19 @@ struct Point {
     at: GroundContact,
 }
 
+/// A foot's anchor (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Anchor {
+    /// No anchor: the foot did not push on the ground in the last step.
+    Free,
+    /// The foot pushed on the ground without sliding in the last step but has no anchor: it
+    /// gets one where it touches at the start of the next step.
+    Pending,
+    /// The foot's material point that touched down (tibia frame) and the ground point it
+    /// touched (ground frame).
+    Held { material: Vec3, ground: Vec3 },
+}
+
 impl Point {
     const NONE: Point = Point {
         slot: 0,
@@ -426,6 +458,8 @@ pub struct ContactSolver {
     /// The last step's impulses by slot, and whether the slot was active (the warm start).
     warm: [[f64; 3]; SLOTS],
     warm_active: [bool; SLOTS],
+    /// The feet's anchors.
+    anchors: [Anchor; FEET],
     /// The last step's contacts.
     last: Contacts,
     /// The ground.
@@ -451,6 +485,7 @@ impl ContactSolver {
             candidates: [Point::NONE; 8 * BOXES],
             warm: [[0.0; 3]; SLOTS],
             warm_active: [false; SLOTS],
+            anchors: [Anchor::Free; FEET],
             last: Contacts::default(),
             ground: normalized(ground),
             params,
@@ -488,6 +523,7 @@ impl ContactSolver {
     pub fn reset(&mut self) {
         self.last = Contacts::default();
         self.warm_active = [false; SLOTS];
+        self.anchors = [Anchor::Free; FEET];
     }
 
     /// The warm start of the last solve, to put back with [`ContactSolver::restore`].
@@ -496,6 +532,7 @@ impl ContactSolver {
             last: self.last,
             impulse: self.warm,
             active: self.warm_active,
+            anchors: self.anchors,
         }
     }
 
@@ -504,6 +541,7 @@ impl ContactSolver {
         self.last = w.last;
         self.warm = w.impulse;
         self.warm_active = w.active;
+        self.anchors = w.anchors;
     }
 
     /// Solve the contacts and limits of the step at `q`, `kin` (the start-of-step state), with
@@ -533,6 +571,13 @@ impl ContactSolver {
             out.gap[leg] = at.gap;
             if at.gap >= params.margin {
                 continue;
+            }
+            if let Anchor::Pending = self.anchors[leg] {
+                let b = 3 * (leg + 1);
+                self.anchors[leg] = Anchor::Held {
+                    material: kin.rot[b].transpose() * (at.point - kin.pos[b]),
+                    ground: self.ground.rotation().transpose() * at.point,
+                };
             }
             out.active[leg] = true;
             points[n] = Point {
@@ -609,6 +654,11 @@ impl ContactSolver {
                 }
             }
         }
+        for leg in 0..FEET {
+            if !out.active[leg] {
+                self.anchors[leg] = Anchor::Free;
+            }
+        }
         if n == 0 && nl == 0 {
             self.last = out;
             self.warm_active = [false; SLOTS];
@@ -635,6 +685,16 @@ impl ContactSolver {
                 w[r] = dot(&self.jac[r], v) - d.dot(&vs);
             }
             w[3 * i] += bias(pt.at.gap);
+            // An anchored foot's friction rows ask for −β·d/dt.
+            if let (Some(beta), Some(Anchor::Held { material, ground })) =
+                (params.foot_anchor, self.anchors.get(pt.slot))
+            {
+                let b = pt.body;
+                let mut d = kin.pos[b] + kin.rot[b] * material - self.ground.rotation() * ground;
+                d -= nrm * nrm.dot(&d);
+                w[3 * i + 1] += beta * t1.dot(&d) / dt;
+                w[3 * i + 2] += beta * t2.dot(&d) / dt;
+            }
         }
         for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
             let r = 3 * n + l;
@@ -725,6 +785,14 @@ impl ContactSolver {
             self.warm_active[pt.slot] = true;
             if pt.slot < FEET {
                 out.impulse[pt.slot] = imp;
+                // A foot that pushed keeps its anchor (or gets one next step); one at the
+                // Coulomb limit slides and its anchor follows it.
+                let a = &mut self.anchors[pt.slot];
+                if params.foot_anchor.is_none() || imp[0] <= 0.0 {
+                    *a = Anchor::Free;
+                } else if imp[1].hypot(imp[2]) >= 0.98 * mu * imp[0] || *a == Anchor::Free {
+                    *a = Anchor::Pending;
+                }
             } else {
                 out.link_impulse[pt.body] += imp[0];
             }
@@ -748,6 +816,7 @@ pub struct WarmStart {
     last: Contacts,
     impulse: [[f64; 3]; SLOTS],
     active: [bool; SLOTS],
+    anchors: [Anchor; FEET],
 }
 
 /// The ground with a plane's normal normalised.

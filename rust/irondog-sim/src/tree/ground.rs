@@ -95,6 +95,9 @@ pub struct TreeGround {
     /// The platform's angular velocity over the current step (rad/s, world frame); zero but for
     /// the tilt.
     omega: Vec3,
+    /// The ground's frame at the current time (it turns about the origin): R(t) of the tilt
+    /// platform, the identity for the others.
+    rot: Mat3,
 }
 
 impl From<Plane> for TreeGround {
@@ -110,6 +113,7 @@ impl TreeGround {
             kind: Kind::Plane,
             plane,
             omega: Vec3::zeros(),
+            rot: Mat3::identity(),
         }
     }
 
@@ -124,6 +128,7 @@ impl TreeGround {
                     kind: Kind::Tilt(cfg.clone()),
                     plane: Plane::flat(),
                     omega: Vec3::zeros(),
+                    rot: Mat3::identity(),
                 };
                 g.set_time(0.0, 0.0);
                 g
@@ -153,6 +158,7 @@ impl TreeGround {
                     })),
                     plane: Plane::flat(),
                     omega: Vec3::zeros(),
+                    rot: Mat3::identity(),
                 }
             }
         })
@@ -175,6 +181,13 @@ impl TreeGround {
         }
     }
 
+    /// The rotation of the ground's frame (about the origin) at the current time: the tilt
+    /// platform's R(t), the identity for the other grounds. A point fixed to the ground at
+    /// `p` in its frame is at `rotation()·p` in the world.
+    pub fn rotation(&self) -> &Mat3 {
+        &self.rot
+    }
+
     /// The platform's angular velocity over the current step (rad/s, world frame).
     pub fn angular_velocity(&self) -> Vec3 {
         self.omega
@@ -187,6 +200,7 @@ impl TreeGround {
             return;
         };
         let r = tilt_rotation(tilt_at(cfg, t));
+        self.rot = r;
         self.plane = Plane {
             point: Vec3::zeros(),
             normal: r * Vec3::z(),

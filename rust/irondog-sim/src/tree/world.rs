@@ -116,6 +116,7 @@ impl TreeWorld {
         }
         let mut contact = ContactParams::new(model);
         contact.friction = params.friction;
+        contact.foot_anchor = params.foot_anchor;
         let stepper = TreeStepper::new(tree, ground, contact, params.dt, &q)?;
         let start = servo_state(stepper.model(), &q, &[0.0; NV], None)?;
         let servos = TreeServos::new(params.servo.clone(), params.tree_pd, &start.angle)?
