@@ -71,6 +71,8 @@ pub struct TreeStepper {
     v: GenVec,
     time: f64,
     contacts: ContactSolver,
+    /// Steps solved and servo re-solves since the stepper was built.
+    solves: [u64; 2],
 }
 
 impl TreeStepper {
@@ -97,6 +99,7 @@ impl TreeStepper {
             v: [0.0; NV],
             time: 0.0,
             contacts: ContactSolver::new(ground, params)?,
+            solves: [0; 2],
         };
         s.set_state(q, &[0.0; NV])?;
         Ok(s)
@@ -186,6 +189,12 @@ impl TreeStepper {
         Ok(())
     }
 
+    /// The steps taken and, among their solves, the re-solves after an implicit servo left its
+    /// bounds ([`TreeStepper::step_with_servos`]), since the stepper was built.
+    pub fn solve_counts(&self) -> [u64; 2] {
+        self.solves
+    }
+
     /// The ground.
     pub fn ground(&self) -> &TreeGround {
         self.contacts.ground()
@@ -216,7 +225,9 @@ impl TreeStepper {
 
     /// One step under `tau` plus the twelve servos' torques by their law, explicit or with the
     /// PD implicit ([`TreeServos::load`]: its terms enter the mass matrix of the free-velocity
-    /// and contact solves). Errors as [`TreeStepper::step`]; the servos' readings are then
+    /// and contact solves). An implicit servo whose torque over the step leaves its bounds is
+    /// forced explicit at the bound and the step solved again from the same start
+    /// ([`TreeServos::force_saturated`]). Errors as [`TreeStepper::step`]; the servos' readings are then
     /// those of the failed step.
     pub fn step_with_servos(&mut self, tau: &GenVec, servos: &mut TreeServos) -> Result<Contacts> {
         self.advance(tau, Some(servos))
@@ -270,6 +281,8 @@ impl TreeStepper {
         self.q = q;
         self.v = v;
         self.time += self.dt;
+        self.solves[0] += 1;
+        self.solves[1] += pass as u64;
         Ok(contacts)
     }
 }
