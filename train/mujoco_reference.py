@@ -16,8 +16,8 @@ docs/architecture.md ("Performance targets"):
   of the forces on a joint: the femur carries its own servo's torque plus the tibia servo's
   reaction, each limited separately in irondog.
 * **The six-bar.** The tibia servo turns the knee through the Watt six-bar
-  (``rust/irondog-sim/src/world.rs``, "Actuation"): its shaft angle is s = g⁻¹(k) − side·q_femur
-  (k the knee, g the linkage), so ∂s/∂k = 1/r with r = ∂knee/∂servo
+  (``rust/irondog-sim/src/rapier/mod.rs``, "Actuation"): its shaft angle is
+  s = g⁻¹(k) − side·q_femur (k the knee, g the linkage), so ∂s/∂k = 1/r with r = ∂knee/∂servo
   (``irondog.sixbar.transmission_ratio``) and ∂s/∂q_femur = −side. MuJoCo cannot express g, so
   the tibia actuator drives a fixed tendon ``<leg>_tibia_servo``, length
   x = −side·q_femur + q_knee/r₀ (:func:`tendon_coefficients`), linearised at the standing ratio
@@ -74,10 +74,11 @@ What still differs from irondog's servos, as far as MuJoCo goes:
   that at the cost of a Python step per physics step (not what :func:`step_timing` times), but
   for the rotor's velocity-product force.
 * **Contacts.** MuJoCo's soft contacts (solref/solimp, Newton) against rapier's (PGS, its
-  softness, the anchored foot friction of ``world.rs``) or the tree engine's (a velocity-level
-  solve, exact Coulomb disc, Baumgarte β): standing under friction loads MuJoCo's feet sink
-  0.7–1.0 mm (the back tibia boxes touch), irondog's 0–0.04 mm, and MuJoCo's friction creeps
-  where irondog's stance feet hold (``noslip_iterations`` removes that creep).
+  softness, the anchored foot friction of ``rapier/contacts.rs``) or the tree engine's (a
+  velocity-level solve, exact Coulomb disc, Baumgarte β, anchored stance feet): standing under
+  friction loads MuJoCo's feet sink 0.7–1.0 mm (the back tibia boxes touch), irondog's
+  0–0.04 mm, and MuJoCo's friction creeps where irondog's stance feet hold
+  (``noslip_iterations`` removes that creep).
 * **Rest.** No deadband in either (``servo.deadband`` = 0), no encoder or IMU noise here; MuJoCo
   integrates the servo damping implicitly (implicitfast), irondog's default law is explicit.
 """
