@@ -9,10 +9,23 @@
 use irondog_core::RobotModel;
 use irondog_core::config::EngineKind;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::params::WorldParams;
 use crate::rapier::RobotWorld;
 use crate::tree::world::TreeWorld;
+
+/// An `InvalidParameter` error naming `name` unless every value is finite: the check of every
+/// engine's external inputs (pushes, external torques).
+pub(crate) fn check_finite(name: &str, values: &[f64]) -> Result<()> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: name.to_string(),
+            message: format!("must be finite, got {values:?}"),
+        })
+    }
+}
 
 /// What an episode asks of the robot's physics, whatever the engine.
 pub trait Physics {

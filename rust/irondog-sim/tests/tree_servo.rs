@@ -508,7 +508,7 @@ fn a_saturated_implicit_servo_never_exceeds_its_bounds() {
         let (mut forced, mut worst) = (0, 0.0_f64);
         for i in 0..(1.0 / dt).round() as usize {
             // Every 0.2 s the command flips by ±0.8 rad about the standing targets.
-            let sign = if (i as f64 * dt / 0.2) as usize % 2 == 0 {
+            let sign = if ((i as f64 * dt / 0.2) as usize).is_multiple_of(2) {
                 1.0
             } else {
                 -1.0

@@ -112,6 +112,7 @@ use rapier3d::prelude::*;
 
 use crate::error::{Error, Result};
 use crate::params::{Ground, MAX_SPEED, MAX_SPIN, WorldParams};
+use crate::physics::check_finite;
 use crate::servo::ServoBank;
 use crate::terrain::tilt_at;
 use contacts::{FootHooks, tilt_rotation};
@@ -230,12 +231,7 @@ impl RobotWorld {
     /// Extra joint torques (N·m, `JOINT_NAMES` order) applied every physics step from now on,
     /// on top of the servos: external loads for tests and perturbations.
     pub fn set_external_joint_torques(&mut self, tau: &[f64; 12]) -> Result<()> {
-        if tau.iter().any(|t| !t.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "external joint torques".to_string(),
-                message: format!("must be finite, got {tau:?}"),
-            });
-        }
+        check_finite("external joint torques", tau)?;
         self.external_torque = *tau;
         Ok(())
     }
@@ -382,12 +378,7 @@ impl RobotWorld {
     /// Add a horizontal velocity kick (m/s, world frame) to the trunk: to the floating root's
     /// generalized velocity (a multibody) or the trunk body's velocity.
     pub fn apply_push(&mut self, dv: [f64; 2]) -> Result<()> {
-        if dv.iter().any(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "push".to_string(),
-                message: format!("must be finite, got {dv:?}"),
-            });
-        }
+        check_finite("push", &dv)?;
         self.add_trunk_velocity([dv[0], dv[1], 0.0]);
         Ok(())
     }

@@ -12,8 +12,6 @@
 //! - A foot touches the ground when its sphere's gap at the start of the last step is at most
 //!   [`CONTACT_TOLERANCE`].
 
-use irondog_core::kinematics;
-use irondog_core::names::Leg;
 use irondog_core::robot::RobotModel;
 use nalgebra::{Rotation3, UnitQuaternion};
 
@@ -25,8 +23,9 @@ use super::servo_implicit::{TreeServos, servo_state, targets_for_joints};
 use super::spatial::Vec3;
 use super::step::TreeStepper;
 use crate::error::{Error, Result};
-use crate::params::{CONTACT_TOLERANCE, Ground, MAX_SPEED, MAX_SPIN, WorldParams};
-use crate::physics::Physics;
+use crate::layout::RobotLayout;
+use crate::params::{CONTACT_TOLERANCE, MAX_SPEED, MAX_SPIN, WorldParams};
+use crate::physics::{Physics, check_finite};
 
 /// The simulated robot on the tree engine.
 #[derive(Debug, Clone)]
@@ -77,42 +76,17 @@ impl TreeWorld {
         }
         let ground = TreeGround::from_ground(&params.ground)?;
         let tree = TreeModel::new(model, &TreeParams::from_world(&params))?;
-        let legs: [[f64; 3]; 4] = Leg::ALL.map(|leg| {
-            let mut q = model.standing_q(leg);
-            for (j, v) in q.iter_mut().enumerate() {
-                let [lo, hi] = model.joint_limits(leg, j);
-                *v = (*v + params.joint_offset[3 * leg.index() + j]).clamp(lo, hi);
-            }
-            q
-        });
-        let feet = Leg::ALL.map(|leg| kinematics::leg_fk(model, leg, legs[leg.index()]));
-        let lowest = feet.iter().map(|f| f.z).fold(f64::INFINITY, f64::min);
-        let height = -lowest + model.config.legs.foot_radius + params.clearance;
+        // The layout both engines build from: the standing pose with the joint offsets, and the
+        // spawn (on a slope the trunk turned by the spawn pitch, its height along the incline's
+        // normal; elsewhere level, raised over rough ground).
+        let layout = RobotLayout::new(model, &params);
+        let (sp, cp) = layout.spawn_pitch.sin_cos();
         let mut q = [0.0; NQ];
-        match &params.ground {
-            Ground::Slope(cfg) => {
-                // The trunk turned by −slope_angle about y, `height` along the incline's normal.
-                let (sa, ca) = cfg.slope_angle.sin_cos();
-                q[0] = -height * sa;
-                q[2] = height * ca;
-                q[3..7].copy_from_slice(&about_y(-cfg.slope_angle));
-            }
-            ground => {
-                // On rough ground the robot is raised so that no standing foot starts below it
-                // (the tilting platform starts level).
-                let lift = match ground {
-                    Ground::Rough(h) => feet
-                        .iter()
-                        .map(|f| h.height_at(f.x, f.y))
-                        .fold(0.0_f64, f64::max),
-                    _ => 0.0,
-                };
-                q[2] = height + lift;
-                q[3] = 1.0;
-            }
-        }
-        for (leg, lq) in legs.iter().enumerate() {
-            q[7 + 3 * leg..10 + 3 * leg].copy_from_slice(lq);
+        q[0] = layout.spawn_height * sp;
+        q[2] = layout.spawn_height * cp;
+        q[3..7].copy_from_slice(&about_y(layout.spawn_pitch));
+        for (leg, l) in layout.legs.iter().enumerate() {
+            q[7 + 3 * leg..10 + 3 * leg].copy_from_slice(&l.q);
         }
         let mut contact = ContactParams::new(model);
         contact.friction = params.friction;
@@ -214,12 +188,7 @@ impl Physics for TreeWorld {
     }
 
     fn set_external_joint_torques(&mut self, tau: &[f64; 12]) -> Result<()> {
-        if tau.iter().any(|t| !t.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "external joint torques".to_string(),
-                message: format!("must be finite, got {tau:?}"),
-            });
-        }
+        check_finite("external joint torques", tau)?;
         self.external = *tau;
         Ok(())
     }
@@ -250,12 +219,7 @@ impl Physics for TreeWorld {
     }
 
     fn apply_push(&mut self, dv: [f64; 2]) -> Result<()> {
-        if dv.iter().any(|v| !v.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "push".to_string(),
-                message: format!("must be finite, got {dv:?}"),
-            });
-        }
+        check_finite("push", &dv)?;
         self.add_trunk_velocity([dv[0], dv[1], 0.0]);
         Ok(())
     }
