@@ -32,6 +32,7 @@
 use irondog_core::names::Leg;
 use irondog_core::robot::RobotModel;
 use irondog_core::sixbar::SixBar;
+use std::sync::{Arc, Mutex};
 
 use super::spatial::{Mat3, RigidInertia, Vec3};
 use crate::actuation::KneeMap;
@@ -145,10 +146,33 @@ pub struct TreeModel {
     /// The six-bar (its closed forms: the range errors).
     pub sixbar: SixBar,
     /// The six-bar tabulated over the knee range, for the tibia servo's angle, ratio and the
-    /// slope of 1/r in a step.
-    pub knee_map: KneeMap,
+    /// slope of 1/r in a step; one map per geometry, shared by every model of it
+    /// ([`shared_knee_map`]).
+    pub knee_map: Arc<KneeMap>,
     /// Total mass (kg).
     pub total_mass: f64,
+}
+
+/// How many six-bar geometries' knee maps [`shared_knee_map`] keeps.
+const KNEE_MAPS: usize = 8;
+
+/// The knee map of `sixbar`, built once per geometry and shared: an env rebuilds its model at
+/// every reset, and a map costs ~700 six-bar evaluations and ~6–12 kB. The last
+/// [`KNEE_MAPS`] geometries are kept; a map is a pure function of its six-bar, so a shared one
+/// is bit-identical to a fresh one.
+pub fn shared_knee_map(sixbar: &SixBar) -> Result<Arc<KneeMap>> {
+    static MAPS: Mutex<Vec<(SixBar, Arc<KneeMap>)>> = Mutex::new(Vec::new());
+    // A poisoned lock only means another thread panicked while holding it; the list is whole.
+    let mut maps = MAPS.lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, m)) = maps.iter().find(|(s, _)| s == sixbar) {
+        return Ok(Arc::clone(m));
+    }
+    let m = Arc::new(KneeMap::new(sixbar)?);
+    if maps.len() == KNEE_MAPS {
+        maps.remove(0);
+    }
+    maps.push((sixbar.clone(), Arc::clone(&m)));
+    Ok(m)
 }
 
 /// The body moved by joint `j`.
@@ -171,7 +195,7 @@ impl TreeModel {
         params.validate()?;
         let c = &model.config;
         let sixbar = SixBar::new(c)?;
-        let knee_map = KneeMap::new(&sixbar)?;
+        let knee_map = shared_knee_map(&sixbar)?;
         let mut parent = [0usize; NB];
         let mut joint_origin = [Vec3::zeros(); NJ];
         let mut joint_axis = [Vec3::zeros(); NJ];
