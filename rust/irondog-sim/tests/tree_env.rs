@@ -149,26 +149,30 @@ fn both_engines_start_from_the_same_state() -> Result<()> {
     Ok(())
 }
 
-/// The mean distance (m) along x of 8 seeded 5 s episodes of the baseline trot (joint noise
-/// on, the default command) with physics step `dt`, and how many fell.
+/// The mean distance (m) along x of [`EPISODES`] seeded 5 s episodes of the baseline trot
+/// (joint noise on, the default command) with physics step `dt`, and how many fell.
+/// Seeded episodes per mean: 8 leave a ±5% scatter between neighbouring dts (the tree at 5 ms:
+/// +4.3% of 1 ms in one build, +6.9% in the next), 32 resolve the 5% bar.
+const EPISODES: u64 = 32;
+
 fn seeded_distance(engine: EngineKind, dt: f64) -> Result<(f64, usize)> {
     let mut m = model(engine);
     m.config.task.physics_dt = dt;
     let (mut total, mut falls) = (0.0, 0);
-    for seed in 0..8 {
+    for seed in 0..EPISODES {
         let (env, fell) = run(&m, EnvOptions::default(), seed, 250)?;
         let w = env.world().expect("reset");
         total += w.trunk_position()[0];
         falls += usize::from(fell);
     }
-    Ok((total / 8.0, falls))
+    Ok((total / EPISODES as f64, falls))
 }
 
 /// Results converge in dt: each engine's seeded mean 5 s distance at its default physics step
 /// (`task.physics_dt`) is within 5% of its value at 1 ms; the other steps are printed.
 /// `cargo test --release -p irondog-sim --test tree_env -- --ignored --nocapture`.
 #[test]
-#[ignore = "40 episodes per engine; run in --release"]
+#[ignore = "32 episodes per rung and engine; run in --release"]
 fn the_seeded_mean_distance_converges_in_dt() -> Result<()> {
     let default_dt = RobotModel::default().config.task.physics_dt;
     for engine in [EngineKind::Tree, EngineKind::Rapier] {
