@@ -444,17 +444,10 @@ impl Point {
     };
 }
 
-/// The warm-start memory and the work arrays of the contact solve (fixed size).
+/// The state of the contact solve that persists between steps: the warm start, the feet's
+/// anchors and the last contacts (the work arrays of a solve are its locals, on the stack).
 #[derive(Debug, Clone)]
 pub struct ContactSolver {
-    /// The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit).
-    jac: [GenVec; MAX_ROWS],
-    /// The columns of M⁻¹·Jᵀ.
-    minv_jt: [GenVec; MAX_ROWS],
-    /// The Delassus operator A = J·M⁻¹·Jᵀ, row-major with the stride of the solve's rows.
-    delassus: [f64; MAX_ROWS * MAX_ROWS],
-    /// The link-corner candidates of a step.
-    candidates: [Point; 8 * BOXES],
     /// The last step's impulses by slot, and whether the slot was active (the warm start).
     warm: [[f64; 3]; SLOTS],
     warm_active: [bool; SLOTS],
@@ -479,10 +472,6 @@ impl ContactSolver {
             Plane::new(p.point, p.normal)?;
         }
         Ok(ContactSolver {
-            jac: [[0.0; NV]; MAX_ROWS],
-            minv_jt: [[0.0; NV]; MAX_ROWS],
-            delassus: [0.0; MAX_ROWS * MAX_ROWS],
-            candidates: [Point::NONE; 8 * BOXES],
             warm: [[0.0; 3]; SLOTS],
             warm_active: [false; SLOTS],
             anchors: [Anchor::Free; FEET],
@@ -588,6 +577,8 @@ impl ContactSolver {
             n += 1;
         }
         if params.link_collisions {
+            // The link-corner candidates of the step.
+            let mut candidates = [Point::NONE; 8 * BOXES];
             let mut m = 0;
             for (i, b) in params.boxes.iter().enumerate() {
                 let (rot, pos) = (kin.rot[b.body], kin.pos[b.body]);
@@ -603,7 +594,7 @@ impl ContactSolver {
                         if at.gap <= params.touch_distance {
                             out.link_contact[b.body] = true;
                         }
-                        self.candidates[m] = Point {
+                        candidates[m] = Point {
                             slot: FEET + 8 * i + k,
                             body: b.body,
                             at,
@@ -617,16 +608,16 @@ impl ContactSolver {
             for s in 0..keep {
                 let mut best = s;
                 for c in s + 1..m {
-                    if self.candidates[c].at.gap < self.candidates[best].at.gap {
+                    if candidates[c].at.gap < candidates[best].at.gap {
                         best = c;
                     }
                 }
                 // Rotate best into place, keeping the others' order.
-                let p = self.candidates[best];
+                let p = candidates[best];
                 for c in (s..best).rev() {
-                    self.candidates[c + 1] = self.candidates[c];
+                    candidates[c + 1] = candidates[c];
                 }
-                self.candidates[s] = p;
+                candidates[s] = p;
                 points[n] = p;
                 n += 1;
             }
@@ -674,15 +665,19 @@ impl ContactSolver {
         };
         // The free contact velocities J·v* − d·v_s, with the normal rows' position bias added.
         let mut w = [0.0; MAX_ROWS];
+        // The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit) and the
+        // columns of M⁻¹·Jᵀ.
+        let mut jac = [[0.0; NV]; MAX_ROWS];
+        let mut minv_jt = [[0.0; NV]; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
             let nrm = pt.at.normal;
             let (t1, t2) = tangents(&nrm);
             let vs = self.ground.surface_velocity(&pt.at.point);
             for (k, d) in [nrm, t1, t2].iter().enumerate() {
                 let r = 3 * i + k;
-                self.jac[r] = body_point_jacobian_row(model, kin, pt.body, &pt.at.point, d);
-                self.minv_jt[r] = factors.solve(&self.jac[r]);
-                w[r] = dot(&self.jac[r], v) - d.dot(&vs);
+                jac[r] = body_point_jacobian_row(model, kin, pt.body, &pt.at.point, d);
+                minv_jt[r] = factors.solve(&jac[r]);
+                w[r] = dot(&jac[r], v) - d.dot(&vs);
             }
             w[3 * i] += bias(pt.at.gap);
             // An anchored foot's friction rows ask for −β·d/dt.
@@ -698,21 +693,23 @@ impl ContactSolver {
         }
         for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
             let r = 3 * n + l;
-            self.jac[r] = [0.0; NV];
-            self.jac[r][BASE_DOFS + j] = sign;
-            self.minv_jt[r] = factors.solve(&self.jac[r]);
+            jac[r] = [0.0; NV];
+            jac[r][BASE_DOFS + j] = sign;
+            minv_jt[r] = factors.solve(&jac[r]);
             w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
-        // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored.
-        let a = &mut self.delassus;
+        // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored; row-major with the stride of
+        // the solve's rows.
+        let mut delassus = [0.0; MAX_ROWS * MAX_ROWS];
+        let a = &mut delassus;
         for r in 0..rows {
             for c in r..rows {
-                let x = dot(&self.jac[r], &self.minv_jt[c]);
+                let x = dot(&jac[r], &minv_jt[c]);
                 a[r * rows + c] = x;
                 a[c * rows + r] = x;
             }
         }
-        let a = &self.delassus;
+        let a = &delassus;
         let mu = params.friction;
         let mut lambda = [0.0; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
@@ -773,7 +770,7 @@ impl ContactSolver {
             }
         }
         for r in 0..rows {
-            let col = &self.minv_jt[r];
+            let col = &minv_jt[r];
             for (x, m) in v.iter_mut().zip(col) {
                 *x += m * lambda[r];
             }
