@@ -5,7 +5,6 @@
 use irondog_core::RobotModel;
 use irondog_core::names::Leg;
 use irondog_core::sixbar::SixBar;
-use rapier3d::parry::utils::Array2;
 use rapier3d::prelude::*;
 
 use super::{ArmatureSlot, FootHooks, JointInfo, RobotWorld, rot, v3};
@@ -13,6 +12,7 @@ use crate::error::{Error, Result};
 use crate::layout::{LinkLayout, RobotLayout};
 use crate::params::{Formulation, Ground, ServoIntegration, WorldParams};
 use crate::servo::ServoBank;
+use crate::tree::ground::heightfield_shape;
 
 /// Collision group of the robot's colliders.
 const ROBOT_GROUP: Group = Group::GROUP_1;
@@ -96,18 +96,9 @@ impl RobotWorld {
                 )))
             }
             Ground::Rough(h) => {
-                // parry's heightfield is y-up with rows along z and columns along x; turned
-                // +90° about x, local z is world −y. Row r is world y = half − r·cell.
-                let n = h.n;
-                let mut data = vec![0.0f32; n * n];
-                for col in 0..n {
-                    for row in 0..n {
-                        data[row + col * n] = h.heights[col * n + (n - 1 - row)] as f32;
-                    }
-                }
-                let side = ((n - 1) as f64 * h.cell) as f32;
-                ColliderBuilder::heightfield(Array2::new(n, n, data), Vector::new(side, 1.0, side))
-                    .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                // The same heightfield and pose the tree engine queries.
+                let (shape, pose) = heightfield_shape(h);
+                ColliderBuilder::new(SharedShape::new(shape)).position(pose)
             }
         };
         let ground_collider = colliders.insert_with_parent(
