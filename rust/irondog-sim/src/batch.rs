@@ -161,18 +161,26 @@ impl BatchSim {
             infos,
             ..
         } = self;
-        pool.install(|| {
-            envs.par_iter_mut()
-                .zip(obs.par_chunks_mut(OBS_SIZE))
-                .zip(seeds.par_iter())
-                .try_for_each(|((e, o), s)| {
-                    if let Some(s) = s {
-                        e.reset(*s)?;
-                        o.copy_from_slice(e.observation());
-                    }
-                    Ok::<(), Error>(())
-                })
-        })?;
+        let reset_one = |((e, o), s): ((&mut Env, &mut [f32]), &Option<u64>)| {
+            if let Some(s) = s {
+                e.reset(*s)?;
+                o.copy_from_slice(e.observation());
+            }
+            Ok::<(), Error>(())
+        };
+        if serial(pool, envs.len()) {
+            envs.iter_mut()
+                .zip(obs.chunks_mut(OBS_SIZE))
+                .zip(seeds.iter())
+                .try_for_each(reset_one)?;
+        } else {
+            pool.install(|| {
+                envs.par_iter_mut()
+                    .zip(obs.par_chunks_mut(OBS_SIZE))
+                    .zip(seeds.par_iter())
+                    .try_for_each(reset_one)
+            })?;
+        }
         for (i, s) in seeds.iter().enumerate() {
             if s.is_some() {
                 reward[i] = 0.0;
@@ -228,22 +236,30 @@ impl BatchSim {
             failures,
             ..
         } = self;
-        pool.install(|| {
-            envs.par_iter_mut()
-                .zip(obs.par_chunks_mut(OBS_SIZE))
-                .zip(reward_terms.par_chunks_mut(N_REWARD_TERMS))
-                .zip(actions.par_chunks(ACTION_SIZE))
-                .zip(infos.par_iter_mut().zip(failures.par_iter_mut()))
-                .for_each(
-                    |((((e, o), t), a), (info, failure))| match step_one(e, a, o, t) {
-                        Ok(i) => *info = i,
-                        Err(err) => {
-                            *info = StepInfo::default();
-                            *failure = Some(err);
-                        }
-                    },
-                )
-        });
+        let work = |((((e, o), t), a), (info, failure)): StepItem| match step_one(e, a, o, t) {
+            Ok(i) => *info = i,
+            Err(err) => {
+                *info = StepInfo::default();
+                *failure = Some(err);
+            }
+        };
+        if serial(pool, envs.len()) {
+            envs.iter_mut()
+                .zip(obs.chunks_mut(OBS_SIZE))
+                .zip(reward_terms.chunks_mut(N_REWARD_TERMS))
+                .zip(actions.chunks(ACTION_SIZE))
+                .zip(infos.iter_mut().zip(failures.iter_mut()))
+                .for_each(work);
+        } else {
+            pool.install(|| {
+                envs.par_iter_mut()
+                    .zip(obs.par_chunks_mut(OBS_SIZE))
+                    .zip(reward_terms.par_chunks_mut(N_REWARD_TERMS))
+                    .zip(actions.par_chunks(ACTION_SIZE))
+                    .zip(infos.par_iter_mut().zip(failures.par_iter_mut()))
+                    .for_each(work)
+            });
+        }
         for (i, info) in self.infos.iter().enumerate() {
             self.reward[i] = info.reward;
             self.terminated[i] = u8::from(info.terminated);
@@ -305,4 +321,18 @@ impl BatchSim {
     pub fn infos(&self) -> &[StepInfo] {
         &self.infos
     }
+}
+
+/// One env's share of a batch step: the env, its observation, reward terms and action, and its
+/// info and failure slots.
+type StepItem<'a> = (
+    (((&'a mut Env, &'a mut [f32]), &'a mut [f32]), &'a [f32]),
+    (&'a mut StepInfo, &'a mut Option<Error>),
+);
+
+/// Whether a batch call runs on the calling thread: a one-thread pool or a single env gains
+/// nothing from the pool, and handing the work to a pool thread and back costs a wake-up each
+/// way (the results are the same either way: each env steps alone).
+fn serial(pool: &rayon::ThreadPool, envs: usize) -> bool {
+    pool.current_num_threads() == 1 || envs <= 1
 }
