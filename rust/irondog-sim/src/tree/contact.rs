@@ -41,7 +41,14 @@
 //!   [`ContactParams::tolerance`] (N·s, N·m·s) in a sweep, or after
 //!   [`ContactParams::max_iterations`] sweeps. A constraint active in the previous step starts
 //!   from its previous impulse (warm start). Everything is fixed-size: no heap.
+//! - Exact finish ([`ContactParams::exact`]): once a sweep leaves the active set as the sweep
+//!   before it (which contacts are open, stick or slide, which limits push), the system that
+//!   set satisfies is solved directly (`active_set`: linear for sticking contacts and limits,
+//!   Newton's method for sliding ones), the guess corrected from its violations a few times,
+//!   and the answer taken if it meets every condition above; otherwise the sweeps go on. On the
+//!   trot this ends most solves after two or three sweeps instead of tens.
 
+use super::active_set::{self, Problem};
 use super::ground::{GroundContact, TreeGround};
 use super::kinematics::Kinematics;
 use super::ltdl::Ltdl;
@@ -207,6 +214,10 @@ pub struct ContactParams {
     pub max_iterations: usize,
     /// The sweep stops once no impulse changes by more than this (N·s); default 1e-10.
     pub tolerance: f64,
+    /// Whether a sweep that keeps the previous sweep's active set tries the exact solve on it
+    /// (`active_set`: a linear solve, Newton's method for sliding contacts) and stops if that
+    /// is the solution; default true. False: the sweeps alone.
+    pub exact: bool,
     /// The link boxes against the ground; default [`LinkBox::of_model`].
     pub boxes: [LinkBox; BOXES],
     /// Whether the link boxes collide with the ground; default true (as the rapier world).
@@ -237,6 +248,7 @@ impl ContactParams {
             touch_distance: crate::params::CONTACT_TOLERANCE,
             max_iterations: 100,
             tolerance: 1e-10,
+            exact: true,
             boxes: LinkBox::of_model(model),
             link_collisions: true,
             limits: std::array::from_fn(|j| {
@@ -736,6 +748,18 @@ impl ContactSolver {
             }
             s
         };
+        let problem = Problem {
+            a,
+            rows,
+            w: &w,
+            contacts: n,
+            mu,
+            tolerance: params.tolerance,
+        };
+        // The active set of the last sweep (the warm start's before the first), and the last
+        // one whose exact solve was rejected.
+        let mut guess = active_set::guess(&problem, &lambda);
+        let mut rejected = None;
         let mut sweeps = 0;
         while sweeps < params.max_iterations {
             sweeps += 1;
@@ -768,6 +792,19 @@ impl ContactSolver {
             if change <= params.tolerance {
                 break;
             }
+            // Once a sweep keeps the active set, solve on it exactly and stop if that is the
+            // solution.
+            let now = active_set::guess(&problem, &lambda);
+            if params.exact && now == guess && Some(now) != rejected {
+                match active_set::solve(&problem, now, &lambda) {
+                    Some(exact) => {
+                        lambda = exact;
+                        break;
+                    }
+                    None => rejected = Some(now),
+                }
+            }
+            guess = now;
         }
         for r in 0..rows {
             let col = &minv_jt[r];
@@ -832,7 +869,7 @@ fn dot(a: &GenVec, b: &GenVec) -> f64 {
 }
 /// (a, b) scaled onto the disc of radius `r` if outside it.
 fn clip_disc(a: f64, b: f64, r: f64) -> (f64, f64) {
-    let norm = a.hypot(b);
+    let norm = (a * a + b * b).sqrt();
     if norm > r {
         let s = if norm > 0.0 { r / norm } else { 0.0 };
         (a * s, b * s)
@@ -860,7 +897,7 @@ fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
         (x, w)
     };
     let (x, _) = solve(0.0);
-    if x.0.hypot(x.1) <= r {
+    if (x.0 * x.0 + x.1 * x.1).sqrt() <= r {
         return x;
     }
     if r <= 0.0 {
@@ -871,7 +908,7 @@ fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
     for _ in 0..DISC_NEWTON_STEPS {
         let (xn, w) = solve(nu);
         x = xn;
-        let norm = x.0.hypot(x.1);
+        let norm = (x.0 * x.0 + x.1 * x.1).sqrt();
         let psi = 1.0 / norm - 1.0 / r;
         if psi.abs() * r < 1e-14 {
             break;

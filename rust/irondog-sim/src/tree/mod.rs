@@ -13,6 +13,7 @@
 )]
 
 pub mod aba;
+mod active_set;
 pub mod armature;
 pub mod contact;
 pub mod crba;

@@ -1,0 +1,362 @@
+//! The exact solve of the contact problem on a guessed active set: given the projected
+//! Gauss–Seidel iterate of [`super::contact`], the linear system its active constraints would
+//! satisfy at the solution, solved directly, and the check that its answer is the solution.
+//!
+//! # Conventions
+//! - The problem is the solver's: A = J·M⁻¹·Jᵀ (`rows` × `rows`, row-major), the free velocity
+//!   w (bias included), `contacts` contacts of three rows (normal, t₁, t₂) first, then one row
+//!   per joint limit, and the Coulomb disc |λ_t| ≤ μ·λ_n.
+//! - The guess, from the iterate: a contact with λ_n = 0 is open (its impulses zero); one with
+//!   λ_n > 0 and λ_t strictly inside the disc sticks (its three velocities zero); one on the
+//!   disc's edge slides (λ_t = μ·λ_n·s, s a unit direction, its normal velocity zero); with
+//!   μ = 0 a pushing contact slides frictionless (λ_t = 0). A limit with λ > 0 is active (its
+//!   velocity zero), else open.
+//! - A sliding contact's s starts as the iterate's λ_t/|λ_t| and is set to −u_t/|u_t| (u_t the
+//!   slip velocity of the answer, maximal dissipation) and the system solved again, until no
+//!   friction impulse μ·λ_n·s moves by more than the solver's tolerance, at most
+//!   [`NEWTON_STEPS`] solves.
+//! - The answer is accepted only if it satisfies every condition of the problem: the active
+//!   normal and limit impulses ≥ 0, the sticking impulses inside the disc, the sliding
+//!   directions settled, and every open row's velocity ≥ −`tolerance`·A_rr (the impulse that
+//!   would remove the violation is within the solver's tolerance). It is then the solution to
+//!   the tolerance, whatever the sweep order.
+//! - The system (one equation and one unknown per row of each pushing contact and active
+//!   limit) is solved by Gaussian elimination with partial pivoting, each zero-velocity row
+//!   regularised by 1e-11·A_rr (dependent rows, e.g. the four corners of a box face on the rigid
+//!   trunk, then have the minimum-norm answer); a pivot below 1e-15 of the largest entry rejects
+//!   the guess, and the check above (with every zero-velocity row's |velocity| ≤
+//!   `tolerance`·A_rr) judges the answer's accuracy.
+
+use super::contact::MAX_ROWS;
+
+/// The relative pivot below which the system counts as singular.
+const PIVOT: f64 = 1e-15;
+/// The regularisation of each zero-velocity row, relative to its A_rr: it makes dependent rows
+/// (four corners of a box face on a rigid trunk) solvable, at the minimum-norm split of their
+/// impulse in the limit, and moves the velocities by REGULARISATION·λ·A_rr, within the
+/// check's tolerance·A_rr for impulses up to 10 N·s.
+const REGULARISATION: f64 = 1e-11;
+/// The most Newton steps on one guess.
+const NEWTON_STEPS: usize = 12;
+/// The most halvings of a Newton step.
+const LINE_SEARCH: usize = 6;
+/// The most guesses one exact solve tries.
+const GUESSES: usize = 6;
+
+const _: () = assert!(MAX_ROWS <= 64, "a guess is a 64-bit row mask");
+
+/// The contact problem of one solve (see the module doc).
+pub(crate) struct Problem<'a> {
+    /// A, row-major with stride `rows`.
+    pub a: &'a [f64],
+    /// The rows in the solve.
+    pub rows: usize,
+    /// The free velocities, bias included.
+    pub w: &'a [f64; MAX_ROWS],
+    /// The contacts (three rows each, first).
+    pub contacts: usize,
+    /// The friction coefficient.
+    pub mu: f64,
+    /// The solver's impulse tolerance (N·s, N·m·s).
+    pub tolerance: f64,
+}
+
+/// An active-set guess: the rows whose velocity is zero (a sliding contact's normal row only)
+/// and the sliding contacts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Guess {
+    rows: u64,
+    slide: u64,
+}
+
+/// The guess of an iterate (see the module doc).
+pub(crate) fn guess(p: &Problem, lambda: &[f64; MAX_ROWS]) -> Guess {
+    let mut g = Guess { rows: 0, slide: 0 };
+    for i in 0..p.contacts {
+        let (ln, la, lb) = (lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]);
+        if ln <= 0.0 {
+            continue;
+        }
+        g.rows |= 1 << (3 * i);
+        let r = p.mu * ln;
+        if p.mu > 0.0 && la * la + lb * lb < r * r * (1.0 - 1e-9) {
+            g.rows |= 0b110 << (3 * i);
+        } else {
+            g.slide |= 1 << i;
+        }
+    }
+    for r in 3 * p.contacts..p.rows {
+        if lambda[r] > 0.0 {
+            g.rows |= 1 << r;
+        }
+    }
+    g
+}
+
+/// The solution from the guess `g` of the iterate `lambda`, or `None` if no guess within
+/// [`GUESSES`] is right (see the module doc).
+pub(crate) fn solve(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_ROWS]> {
+    let (mut g, mut start) = (g, *lambda);
+    for _ in 0..GUESSES {
+        let x = newton(p, g, &start)?;
+        match check(p, g, &x) {
+            Ok(()) => return Some(x),
+            Err(Some(next)) => {
+                g = next;
+                start = x;
+            }
+            Err(None) => return None,
+        }
+    }
+    None
+}
+
+/// The impulses on the guess `g`, by Newton's method from `lambda`, or `None` if the system is
+/// singular or a sliding contact's directions do not settle.
+fn newton(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_ROWS]> {
+    let rows = p.rows;
+    // The unknowns: each row of a pushing contact (its three impulses) and each active limit.
+    let mut idx = [0usize; MAX_ROWS];
+    let mut k = 0;
+    for r in 0..rows {
+        let pushing = r < 3 * p.contacts && g.rows >> (r - r % 3) & 1 == 1;
+        if pushing || (r >= 3 * p.contacts && g.rows >> r & 1 == 1) {
+            idx[k] = r;
+            k += 1;
+        }
+    }
+    let mut x = [0.0; MAX_ROWS];
+    if k == 0 {
+        return Some(x);
+    }
+    for &r in &idx[..k] {
+        x[r] = lambda[r];
+    }
+    // A sliding contact starts on the disc's edge, along its iterate's friction.
+    for i in 0..p.contacts {
+        if g.slide >> i & 1 == 1 && p.mu > 0.0 {
+            let (ra, rb) = (3 * i + 1, 3 * i + 2);
+            let norm = (x[ra] * x[ra] + x[rb] * x[rb]).sqrt();
+            if norm.is_nan() || norm <= 0.0 {
+                return None;
+            }
+            let r = p.mu * x[3 * i].max(0.0) / norm;
+            x[ra] *= r;
+            x[rb] *= r;
+        }
+    }
+    let sliding = g.slide != 0 && p.mu > 0.0;
+    let idx = &idx[..k];
+    let mut jac = [0.0; MAX_ROWS * MAX_ROWS];
+    let mut f = [0.0; MAX_ROWS];
+    let mut norm = system(p, g, idx, &x, Some(&mut jac), &mut f)?;
+    for _ in 0..NEWTON_STEPS {
+        let mut rhs = f;
+        let dx = lu_solve(&mut jac, &mut rhs, k)?;
+        let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        if !sliding || size <= p.tolerance {
+            // Linear (one step is the solution), or converged.
+            for (u, &ru) in idx.iter().enumerate() {
+                x[ru] -= dx[u];
+            }
+            return Some(x);
+        }
+        // Backtracking on |F|² (Armijo), halving the step at most LINE_SEARCH times.
+        let mut t = 1.0;
+        let mut x_try = x;
+        let mut accepted = None;
+        for _ in 0..=LINE_SEARCH {
+            for (u, &ru) in idx.iter().enumerate() {
+                x_try[ru] = x[ru] - t * dx[u];
+            }
+            if let Some(n) = system(p, g, idx, &x_try, None, &mut f)
+                && n <= (1.0 - 1e-4 * t) * norm
+            {
+                accepted = Some(n);
+                break;
+            }
+            t *= 0.5;
+        }
+        norm = accepted?;
+        x = x_try;
+        system(p, g, idx, &x, Some(&mut jac), &mut f)?;
+    }
+    None
+}
+
+/// F(x) of the guess `g` on the unknowns `idx` (a zero velocity per row, a sliding contact's
+/// friction rows λ_t + μ·λ_n·û = 0 with û = u_t/|u_t|) into `f`, its Jacobian into `jac`
+/// if given (row-major, `idx.len()` square); returns |F|², or `None` if a sliding contact has no
+/// slip.
+fn system(
+    p: &Problem,
+    g: Guess,
+    idx: &[usize],
+    x: &[f64; MAX_ROWS],
+    mut jac: Option<&mut [f64; MAX_ROWS * MAX_ROWS]>,
+    f: &mut [f64; MAX_ROWS],
+) -> Option<f64> {
+    let (rows, k) = (p.rows, idx.len());
+    for (e, &re) in idx.iter().enumerate() {
+        let contact = re / 3;
+        let friction = re < 3 * p.contacts && re % 3 != 0 && g.slide >> contact & 1 == 1;
+        if !friction {
+            // A zero velocity, regularised by REGULARISATION·A_rr·λ_r.
+            let arow = &p.a[re * rows..(re + 1) * rows];
+            let soft = REGULARISATION * arow[re];
+            f[e] = velocity(p, x, re) + soft * x[re];
+            if let Some(jac) = jac.as_deref_mut() {
+                for (u, &ru) in idx.iter().enumerate() {
+                    jac[e * k + u] = arow[ru];
+                }
+                jac[e * k + e] += soft;
+            }
+            continue;
+        }
+        if p.mu == 0.0 {
+            f[e] = x[re];
+            if let Some(jac) = jac.as_deref_mut() {
+                for (u, &ru) in idx.iter().enumerate() {
+                    jac[e * k + u] = if ru == re { 1.0 } else { 0.0 };
+                }
+            }
+            continue;
+        }
+        let (rn, ra, rb) = (3 * contact, 3 * contact + 1, 3 * contact + 2);
+        let (ua, ub) = (velocity(p, x, ra), velocity(p, x, rb));
+        let speed = (ua * ua + ub * ub).sqrt();
+        if speed.is_nan() || speed <= 0.0 {
+            return None;
+        }
+        let hat = [ua / speed, ub / speed];
+        let c = if re == ra { 0 } else { 1 };
+        let ln = x[rn];
+        f[e] = x[re] + p.mu * ln * hat[c];
+        let Some(jac) = jac.as_deref_mut() else {
+            continue;
+        };
+        // ∂û_c/∂λ = (δ_cd − û_c·û_d)/|u_t| · A_(t_d),·
+        let proj = [
+            f64::from(u8::from(c == 0)) - hat[c] * hat[0],
+            f64::from(u8::from(c == 1)) - hat[c] * hat[1],
+        ];
+        let (rowa, rowb) = (
+            &p.a[ra * rows..(ra + 1) * rows],
+            &p.a[rb * rows..(rb + 1) * rows],
+        );
+        for (u, &ru) in idx.iter().enumerate() {
+            let mut d = p.mu * ln * (proj[0] * rowa[ru] + proj[1] * rowb[ru]) / speed;
+            if ru == re {
+                d += 1.0;
+            }
+            if ru == rn {
+                d += p.mu * hat[c];
+            }
+            jac[e * k + u] = d;
+        }
+    }
+    Some(f[..k].iter().map(|v| v * v).sum())
+}
+
+/// The velocity of row `r` under the impulses `x`, A·x + w.
+fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
+    let row = &p.a[r * p.rows..(r + 1) * p.rows];
+    let mut u = p.w[r];
+    for (a, l) in row.iter().zip(x.iter()) {
+        u += a * l;
+    }
+    u
+}
+
+/// The solution of S·y = b (S row-major k × k, both overwritten) by Gaussian elimination with
+/// partial pivoting; `None` if a pivot is below [`PIVOT`] of S's largest entry.
+fn lu_solve(
+    s: &mut [f64; MAX_ROWS * MAX_ROWS],
+    b: &mut [f64; MAX_ROWS],
+    k: usize,
+) -> Option<[f64; MAX_ROWS]> {
+    let scale = s[..k * k].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
+    for c in 0..k {
+        let mut best = c;
+        for r in c + 1..k {
+            if s[perm[r] * k + c].abs() > s[perm[best] * k + c].abs() {
+                best = r;
+            }
+        }
+        perm.swap(c, best);
+        let pr = perm[c];
+        let piv = s[pr * k + c];
+        if piv.is_nan() || piv.abs() <= PIVOT * scale {
+            return None;
+        }
+        for r in c + 1..k {
+            let rr = perm[r];
+            let f = s[rr * k + c] / piv;
+            if f != 0.0 {
+                for m in c + 1..k {
+                    s[rr * k + m] -= f * s[pr * k + m];
+                }
+                b[rr] -= f * b[pr];
+            }
+        }
+    }
+    let mut y = [0.0; MAX_ROWS];
+    for c in (0..k).rev() {
+        let pr = perm[c];
+        let mut v = b[pr];
+        for m in c + 1..k {
+            v -= s[pr * k + m] * y[m];
+        }
+        y[c] = v / s[pr * k + c];
+    }
+    Some(y)
+}
+
+/// `Ok` if `x`, solved on `g`, satisfies every condition of the problem, its zero-velocity
+/// rows to `tolerance`·A_rr; else `Err` with the next guess (a pushing contact or limit whose
+/// impulse turns negative opens, a sticking contact outside the disc slides, an open one that
+/// penetrates or an open limit overrun closes), or `Err(None)` if the guess holds but the
+/// answer is not accurate.
+fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>> {
+    let open_ok = |r: usize| velocity(p, x, r) >= -p.tolerance * p.a[r * p.rows + r];
+    let closed_ok = |r: usize| velocity(p, x, r).abs() <= p.tolerance * p.a[r * p.rows + r];
+    let mut next = g;
+    for i in 0..p.contacts {
+        let rn = 3 * i;
+        let three = 0b111u64 << rn;
+        if g.rows >> rn & 1 == 0 {
+            if !open_ok(rn) {
+                next.rows |= if p.mu > 0.0 { three } else { 1 << rn };
+                next.slide &= !(1 << i);
+                if p.mu == 0.0 {
+                    next.slide |= 1 << i;
+                }
+            }
+            continue;
+        }
+        let (ln, la, lb) = (x[rn], x[rn + 1], x[rn + 2]);
+        if ln < 0.0 {
+            next.rows &= !three;
+            next.slide &= !(1 << i);
+        } else if g.slide >> i & 1 == 0 && la * la + lb * lb > (p.mu * ln) * (p.mu * ln) {
+            next.rows = next.rows & !three | 1 << rn;
+            next.slide |= 1 << i;
+        }
+    }
+    for r in 3 * p.contacts..p.rows {
+        if g.rows >> r & 1 == 1 {
+            if x[r] < 0.0 {
+                next.rows &= !(1 << r);
+            }
+        } else if !open_ok(r) {
+            next.rows |= 1 << r;
+        }
+    }
+    if next != g {
+        return Err(Some(next));
+    }
+    // The guess holds: the answer must also be accurate.
+    let accurate = (0..p.rows).all(|r| g.rows >> r & 1 == 0 || closed_ok(r));
+    if accurate { Ok(()) } else { Err(None) }
+}
