@@ -94,11 +94,16 @@ pub(crate) fn guess(p: &Problem, lambda: &[f64; MAX_ROWS]) -> Guess {
 }
 
 /// The solution from the guess `g` of the iterate `lambda`, or `None` if no guess within
-/// [`GUESSES`] is right (see the module doc).
-pub(crate) fn solve(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_ROWS]> {
+/// [`GUESSES`] is right (see the module doc); `work` holds the Newton Jacobian.
+pub(crate) fn solve(
+    p: &Problem,
+    g: Guess,
+    lambda: &[f64; MAX_ROWS],
+    work: &mut [f64; MAX_ROWS * MAX_ROWS],
+) -> Option<[f64; MAX_ROWS]> {
     let (mut g, mut start) = (g, *lambda);
     for _ in 0..GUESSES {
-        let x = newton(p, g, &start)?;
+        let x = newton(p, g, &start, work)?;
         match check(p, g, &x) {
             Ok(()) => return Some(x),
             Err(Some(next)) => {
@@ -113,7 +118,12 @@ pub(crate) fn solve(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[
 
 /// The impulses on the guess `g`, by Newton's method from `lambda`, or `None` if the system is
 /// singular or a sliding contact's directions do not settle.
-fn newton(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_ROWS]> {
+fn newton(
+    p: &Problem,
+    g: Guess,
+    lambda: &[f64; MAX_ROWS],
+    jac: &mut [f64; MAX_ROWS * MAX_ROWS],
+) -> Option<[f64; MAX_ROWS]> {
     let rows = p.rows;
     // The unknowns: each row of a pushing contact (its three impulses) and each active limit.
     let mut idx = [0usize; MAX_ROWS];
@@ -147,12 +157,11 @@ fn newton(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_R
     }
     let sliding = g.slide != 0 && p.mu > 0.0;
     let idx = &idx[..k];
-    let mut jac = [0.0; MAX_ROWS * MAX_ROWS];
     let mut f = [0.0; MAX_ROWS];
-    let mut norm = system(p, g, idx, &x, Some(&mut jac), &mut f)?;
+    let mut norm = system(p, g, idx, &x, Some(jac), &mut f)?;
     for _ in 0..NEWTON_STEPS {
         let mut rhs = f;
-        let dx = lu_solve(&mut jac, &mut rhs, k)?;
+        let dx = lu_solve(jac, &mut rhs, k)?;
         let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !sliding || size <= p.tolerance {
             // Linear (one step is the solution), or converged.
@@ -179,7 +188,7 @@ fn newton(p: &Problem, g: Guess, lambda: &[f64; MAX_ROWS]) -> Option<[f64; MAX_R
         }
         norm = accepted?;
         x = x_try;
-        system(p, g, idx, &x, Some(&mut jac), &mut f)?;
+        system(p, g, idx, &x, Some(jac), &mut f)?;
     }
     None
 }

@@ -40,13 +40,16 @@
 //!   equation); a limit's row is clipped at 0. It stops when no impulse changes by more than
 //!   [`ContactParams::tolerance`] (N·s, N·m·s) in a sweep, or after
 //!   [`ContactParams::max_iterations`] sweeps. A constraint active in the previous step starts
-//!   from its previous impulse (warm start). Everything is fixed-size: no heap.
+//!   from its previous impulse (warm start). Everything is fixed-size: no heap; the large work
+//!   arrays are one set per thread, reused without clearing.
 //! - Exact finish ([`ContactParams::exact`]): once a sweep leaves the active set as the sweep
 //!   before it (which contacts are open, stick or slide, which limits push), the system that
 //!   set satisfies is solved directly (`active_set`: linear for sticking contacts and limits,
 //!   Newton's method for sliding ones), the guess corrected from its violations a few times,
 //!   and the answer taken if it meets every condition above; otherwise the sweeps go on. On the
 //!   trot this ends most solves after two or three sweeps instead of tens.
+
+use std::cell::RefCell;
 
 use super::active_set::{self, Problem};
 use super::ground::{GroundContact, TreeGround};
@@ -557,6 +560,25 @@ impl ContactSolver {
         dt: f64,
         v: &mut GenVec,
     ) -> Contacts {
+        SCRATCH.with_borrow_mut(|scratch| {
+            self.solve_with(model, q_joints, kin, factors, dt, v, scratch)
+        })
+    }
+
+    #[allow(
+        clippy::too_many_arguments,
+        reason = "solve's arguments and the thread's work arrays"
+    )]
+    fn solve_with(
+        &mut self,
+        model: &TreeModel,
+        q_joints: &[f64; NJ],
+        kin: &Kinematics,
+        factors: &Ltdl,
+        dt: f64,
+        v: &mut GenVec,
+        scratch: &mut Scratch,
+    ) -> Contacts {
         let params = self.params;
         let mut out = Contacts {
             gap: [f64::INFINITY; FEET],
@@ -679,8 +701,12 @@ impl ContactSolver {
         let mut w = [0.0; MAX_ROWS];
         // The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit) and the
         // columns of M⁻¹·Jᵀ.
-        let mut jac = [[0.0; NV]; MAX_ROWS];
-        let mut minv_jt = [[0.0; NV]; MAX_ROWS];
+        let Scratch {
+            jac,
+            minv_jt,
+            delassus,
+            newton,
+        } = scratch;
         for (i, pt) in points[..n].iter().enumerate() {
             let nrm = pt.at.normal;
             let (t1, t2) = tangents(&nrm);
@@ -712,8 +738,7 @@ impl ContactSolver {
         }
         // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored; row-major with the stride of
         // the solve's rows.
-        let mut delassus = [0.0; MAX_ROWS * MAX_ROWS];
-        let a = &mut delassus;
+        let a = &mut *delassus;
         for r in 0..rows {
             for c in r..rows {
                 let x = dot(&jac[r], &minv_jt[c]);
@@ -721,7 +746,7 @@ impl ContactSolver {
                 a[c * rows + r] = x;
             }
         }
-        let a = &delassus;
+        let a = &*delassus;
         let mu = params.friction;
         let mut lambda = [0.0; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
@@ -796,7 +821,7 @@ impl ContactSolver {
             // solution.
             let now = active_set::guess(&problem, &lambda);
             if params.exact && now == guess && Some(now) != rejected {
-                match active_set::solve(&problem, now, &lambda) {
+                match active_set::solve(&problem, now, &lambda, newton) {
                     Some(exact) => {
                         lambda = exact;
                         break;
@@ -842,6 +867,27 @@ impl ContactSolver {
         self.last = out;
         out
     }
+}
+
+/// A solve's large work arrays (J, M⁻¹·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
+/// one set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
+/// writes every entry it reads.
+struct Scratch {
+    jac: [GenVec; MAX_ROWS],
+    minv_jt: [GenVec; MAX_ROWS],
+    delassus: [f64; MAX_ROWS * MAX_ROWS],
+    newton: [f64; MAX_ROWS * MAX_ROWS],
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Scratch> = const {
+        RefCell::new(Scratch {
+            jac: [[0.0; NV]; MAX_ROWS],
+            minv_jt: [[0.0; NV]; MAX_ROWS],
+            delassus: [0.0; MAX_ROWS * MAX_ROWS],
+            newton: [0.0; MAX_ROWS * MAX_ROWS],
+        })
+    };
 }
 
 /// The warm start of a [`ContactSolver`] (to undo a failed step).
