@@ -163,6 +163,12 @@ def test_quick_validation_and_mujoco_comparison(quick: dict[str, Any]) -> None:
     for e in ENGINES:
         assert ("irondog", e, quick["physics_dt"]) in engines
     assert ("mujoco", None, quick["physics_dt"]) in engines
+    for r in quick["per_core"]:
+        # irondog's rows walk the trot (the ratios') and report the random actions beside it.
+        has_random = "sim_s_per_wall_s_random_actions" in r
+        assert has_random == (r["engine"] == "irondog"), r
+        if has_random:
+            assert r["sim_s_per_wall_s_random_actions"] > 0.0
     vs = quick["ratios"]["irondog_vs_mujoco"]
     comparisons = ("same_dt", *["validated_dt"] * 2, *["validated_dt_open_loop"] * 2)
     assert [(r["physics"], r["comparison"]) for r in vs] == [

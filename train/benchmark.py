@@ -44,9 +44,12 @@ What is measured, all in one run:
   which MuJoCo's replays carry too.
 * **Per core.** One thread each, all interleaved: irondog's bare batch at N = 1 per engine (so
   its figure, env steps/s × control_dt, includes the task, sensor and observation work on top
-  of the physics) and MuJoCo's ``mj_step`` replaying the trot (one ``ctrl`` write per control
-  step, nothing else), at irondog's physics dt (5 ms, "same dt") and at each engine's largest
-  validated dt.
+  of the physics) walking the baseline trot (zero residual actions: the motion MuJoCo replays)
+  and MuJoCo's ``mj_step`` replaying the trot (one ``ctrl`` write per control step, nothing
+  else), at irondog's physics dt (5 ms, "same dt") and at each engine's largest validated dt.
+  The ratios compare these two. irondog's figure under the throughput's random actions (the
+  robot stumbles and falls onto its trunk and legs, a harder contact problem than the replay's)
+  is measured in the same interleaving and reported beside it.
 
 The headline (``engines``, ``bars``, the last table) takes the validated dt after the longest
 ``--settle-s`` (0.5 s by default).
@@ -92,7 +95,9 @@ JSON keys (stable; rows of irondog runners carry ``physics``, the engine):
   rung that stands, trots and passes MuJoCo's open-loop test (``largest_validated_dt_open_loop``
   of the ladder), reported with its own ``validated_dt_open_loop`` comparison, not a bar.
 * ``per_core``: rows ``{engine ("irondog" | "mujoco"), physics (None for MuJoCo), dt,
-  sim_s_per_wall_s (median), sim_s_per_wall_s_windows, sim_s_per_cpu_s (median)}``.
+  sim_s_per_wall_s (median), sim_s_per_wall_s_windows, sim_s_per_cpu_s (median)}``; irondog's
+  rows (the baseline trot) also carry ``sim_s_per_wall_s_random_actions`` and
+  ``sim_s_per_cpu_s_random_actions`` (the throughput's random actions).
 * ``real_time_factor``: ``{irondog_api_best, irondog_bare_best, irondog_per_core,
   mujoco_per_core_same_dt}`` (the first engine).
 * ``engines``: by engine (``tree``, ``rapier``, ``mujoco``) the headline: ``validated_dt``,
@@ -801,29 +806,43 @@ def per_core(
     args: Args, irondog_dts: dict[str, set[float]], mujoco_dts: set[float], control_dt: float
 ) -> list[dict[str, Any]]:
     """One thread each, all interleaved: irondog's bare batch at N = 1 (one runner per engine
-    and dt) and MuJoCo's trot replay (one per dt). Simulated s per wall s."""
-    actions = random_actions(1, args.seed)
-    steps: dict[tuple[str, str | None, float], Callable[[], None]] = {}
+    and dt walking the baseline trot, zero residual actions, and one with the throughput's
+    random actions) and MuJoCo's trot replay (one per dt). Simulated s per wall s."""
+    trot = [np.zeros((1, 12), dtype=np.float32)]
+    random = random_actions(1, args.seed)
+    steps: dict[tuple[str, str | None, float, str], Callable[[], None]] = {}
     for p, dts in irondog_dts.items():
         for dt in sorted(dts):
             robot = irondog.make_robot({**engine_config(p), DT_KEY: dt})
-            steps[("irondog", p, dt)] = BareRunner(robot, 1, 1, args.seed, actions).step
+            for name, actions in (("trot", trot), ("random", random)):
+                steps[("irondog", p, dt, name)] = BareRunner(robot, 1, 1, args.seed, actions).step
     for dt in sorted(mujoco_dts):
-        steps[("mujoco", None, dt)] = MujocoRunner(dt).step
+        steps[("mujoco", None, dt, "trot")] = MujocoRunner(dt).step
     windows = interleaved(steps, args)
+
+    def sims(key: tuple[str, str | None, float, str]) -> tuple[list[float], float, float]:
+        w, c = windows[key]
+        s = [x * control_dt for x in w]
+        return s, statistics.median(s), statistics.median(x * control_dt for x in c)
+
     rows = []
-    for (engine, p, dt), (w, c) in windows.items():
-        sims = [x * control_dt for x in w]
-        rows.append(
-            {
-                "engine": engine,
-                "physics": p,
-                "dt": dt,
-                "sim_s_per_wall_s": statistics.median(sims),
-                "sim_s_per_wall_s_windows": sims,
-                "sim_s_per_cpu_s": statistics.median(x * control_dt for x in c),
-            }
-        )
+    for engine, p, dt, name in windows:
+        if name != "trot":
+            continue
+        s, wall, cpu = sims((engine, p, dt, name))
+        row: dict[str, Any] = {
+            "engine": engine,
+            "physics": p,
+            "dt": dt,
+            "sim_s_per_wall_s": wall,
+            "sim_s_per_wall_s_windows": s,
+            "sim_s_per_cpu_s": cpu,
+        }
+        if engine == "irondog":
+            _, r_wall, r_cpu = sims((engine, p, dt, "random"))
+            row["sim_s_per_wall_s_random_actions"] = r_wall
+            row["sim_s_per_cpu_s_random_actions"] = r_cpu
+        rows.append(row)
     return rows
 
 
@@ -1024,9 +1043,11 @@ def run(args: Args) -> dict[str, Any]:
     print("per core (1 thread each, interleaved, median)", flush=True)
     core = per_core(args, irondog_dts, mujoco_dts, control_dt)
     for r in core:
+        random = r.get("sim_s_per_wall_s_random_actions")
         print(
             f"  {r['physics'] or r['engine']:7s} dt {r['dt'] * 1e3:6.3f} ms: "
-            f"{r['sim_s_per_wall_s']:8.1f} sim s / wall s, {r['sim_s_per_cpu_s']:8.1f} per CPU s",
+            f"{r['sim_s_per_wall_s']:8.1f} sim s / wall s, {r['sim_s_per_cpu_s']:8.1f} per CPU s"
+            + ("" if random is None else f" (random actions: {random:.1f} sim s / wall s)"),
             flush=True,
         )
 
