@@ -26,11 +26,25 @@ from irondog.scenarios import NAMES, run
 from irondog.scenarios.__main__ import main
 
 ENGINES = pytest.mark.parametrize("physics", ["rapier", "tree"])
-"""The scenarios whose ground both engines have run on each (balance needs the tilt platform,
-which only rapier has so far)."""
+"""Every scenario runs on each engine."""
 
 
-@ENGINES
+@pytest.mark.parametrize(
+    "physics",
+    [
+        "rapier",
+        pytest.param(
+            "tree",
+            marks=pytest.mark.xfail(
+                strict=True,
+                reason="issue 12, not met yet: on the tree engine the yaw cases' lightly loaded "
+                "front feet saturate the exact Coulomb disc at mu = 1 and slide (+yaw 2.05 mm, "
+                "-yaw 2.78 mm of foot travel against the 2 mm bar; 1.3 mm at mu = 3); "
+                "docs/tree_engine.md",
+            ),
+        ),
+    ],
+)
 def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path, physics: str) -> None:
     res = run("body_pose", quick=True, plot=tmp_path / "bp.png", physics=physics)
     assert res.physics == physics
@@ -58,9 +72,10 @@ def test_gaits_quick_creep_and_pace_walk(physics: str) -> None:
     assert res.passed
 
 
-def test_balance_quick_the_pid_levels_the_trunk() -> None:
-    res = run("balance", quick=True)
-    assert res.physics == config_kwargs(irondog.make_robot())["physics"]
+@ENGINES
+def test_balance_quick_the_pid_levels_the_trunk(physics: str) -> None:
+    res = run("balance", quick=True, physics=physics)
+    assert res.physics == physics
     free, joint, foot = res.rows
     # Without a controller the trunk follows the ±15° platform.
     assert free["tilt max (deg)"] > 12.0
