@@ -1,8 +1,9 @@
 """The trot-replay parity table of issue 12: irondog's engines against MuJoCo on the same robot.
 
     python scripts/replay_parity.py                     # tree, rapier, MuJoCo at 2, 4, 5 ms
-    python scripts/replay_parity.py --seeds 16          # seeded means ± std (joint noise)
-    python scripts/replay_parity.py --cone pyramidal    # MuJoCo's model before the parity study
+    python scripts/replay_parity.py --seeds 64          # seeded means ± std (joint noise)
+    python scripts/replay_parity.py --cone pyramidal    # MuJoCo's default friction cone
+    python scripts/replay_parity.py --sixbar standing --no-derating   # MuJoCo's timed model
 
 Each row is the 5 s open-loop replay of the baseline trot's joint targets (vx = 0.1 m/s) from
 the spawn, checked after every control step as ``benchmark.irondog_validate`` and
@@ -11,7 +12,10 @@ the spawn, checked after every control step as ``benchmark.irondog_validate`` an
 replay (the landing from the spawn included, on both sides), and the standing height (the trunk
 z after 2 s holding the Table 5 pose from the spawn). irondog runs through ``BatchSim`` (joint
 mode, the validation config of ``train/benchmark.py``, the engine set by ``physics.engine``);
-MuJoCo is ``train/mujoco_reference.py``'s model (``--cone``, ``--noslip-iterations``).
+MuJoCo is ``train/mujoco_reference.py``'s model (``--integrator``, ``--cone``,
+``--noslip-iterations``) with its servos as close to irondog's as MuJoCo gets by default: the
+exact six-bar and the torque–speed derating set every physics step (``--sixbar``,
+``--derating``; ``mujoco_reference.Servos``). The findings: docs/mujoco_parity.md.
 
 One replay from the exact spawn is a chaotic trajectory (docs/performance.md, "The same robot in
 MuJoCo"): ``--seeds N`` runs N replays instead, each from the spawn with the joint angles offset
@@ -99,10 +103,17 @@ def irondog_rows(
 
 
 def mujoco_rows(
-    dt: float, latency: int, seeds: int, **model_kw: Any
+    dt: float,
+    latency: int,
+    seeds: int,
+    sixbar: str = "standing",
+    derating: bool = False,
+    **model_kw: Any,
 ) -> tuple[dict[str, npt.NDArray[np.float64]], float]:
-    """MuJoCo's replays at ``dt``, as :func:`irondog_rows` (``model_kw`` to ``build_model``)."""
-    base = mjr.validate_control_rate(dt, latency=latency, **model_kw)
+    """MuJoCo's replays at ``dt``, as :func:`irondog_rows`: the servos as
+    ``mujoco_reference.Servos`` (``sixbar``, ``derating``), ``model_kw`` to ``build_model``."""
+    servo_kw: dict[str, Any] = {"sixbar": sixbar, "derating": derating}
+    base = mjr.validate_control_rate(dt, latency=latency, **servo_kw, **model_kw)
     if not seeds:
         rows = {
             "distance_m": np.array([base["trot_distance_m"]]),
@@ -111,37 +122,13 @@ def mujoco_rows(
             "fell": np.array([float(base["trot_fell"])]),
         }
         return rows, float(base["stand_height_m"])
-    model = mjr.build_model(dt, **model_kw)
-    data = mujoco.MjData(model)
-    adr = mjr._joint_qpos_adr(model)
-    targets = mjr.trot_targets(mjr.TROT_SECONDS)
-    counts = [int(c) for c in mjr._hold_counts(len(targets), dt, mjr.CONTROL_DT)]
-    out: list[tuple[float, float, float, float]] = []
-    for seed in range(seeds):
-        mjr.initial_state(model, data)
-        q0 = mjr.standing_pose() + np.random.default_rng(seed).uniform(
-            -JOINT_NOISE, JOINT_NOISE, 12
-        )
-        data.qpos[adr] = q0
-        mujoco.mj_forward(model, data)
-        x0 = float(data.qpos[0])
-        tilts: list[tuple[float, float]] = []
-        fell = False
-        # The latency line starts filled with the (noisy) start pose, as irondog's does.
-        ctrl = [mjr._ctrl_order(model, r) for r in mjr.delayed(targets, latency, q0)]
-        for row, c in zip(ctrl, counts, strict=True):
-            data.ctrl[:] = row
-            mujoco.mj_step(model, data, nstep=c)
-            r, p = mjr._roll_pitch(data.qpos[3:7])
-            tilts.append((r, p))
-            z = float(data.qpos[2])
-            if not (z >= mjr.FALL_HEIGHT and max(abs(r), abs(p)) <= mjr.FALL_TILT):
-                fell = True
-                break
-        t = np.array(tilts)
-        out.append((float(data.qpos[0]) - x0, float(np.ptp(t[:, 0])), float(np.ptp(t[:, 1])), fell))
-    a = np.array(out, dtype=np.float64).T
-    seeded = {"distance_m": a[0], "roll_range_rad": a[1], "pitch_range_rad": a[2], "fell": a[3]}
+    runs = mjr.seeded_replays(
+        dt, range(seeds), JOINT_NOISE, latency=latency, **servo_kw, **model_kw
+    )
+    seeded = {
+        key: np.array([float(r[key]) for r in runs])
+        for key in ("distance_m", "roll_range_rad", "pitch_range_rad", "fell")
+    }
     return seeded, float(base["stand_height_m"])
 
 
@@ -182,6 +169,48 @@ def _parse_dts(text: str) -> tuple[float, ...]:
     return dts
 
 
+def _parse_floats(count: int, what: str) -> Any:
+    def parse(text: str) -> tuple[float, ...]:
+        try:
+            values = tuple(float(x) for x in text.split(","))
+        except ValueError:
+            values = ()
+        if len(values) != count or not all(math.isfinite(v) for v in values):
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return values
+
+    return parse
+
+
+def _parse_solref(text: str) -> tuple[str, float]:
+    """``TIMECONST,DAMPRATIO``, the time constant in s or as a multiple of dt (``2dt``)."""
+    head, _, tail = text.partition(",")
+    try:
+        scale = float(head.removesuffix("dt"))
+        ratio = float(tail)
+    except ValueError:
+        scale = ratio = math.nan
+    if not (math.isfinite(scale) and scale > 0.0 and math.isfinite(ratio) and ratio > 0.0):
+        raise argparse.ArgumentTypeError(
+            f"expected TIMECONST,DAMPRATIO (s or a multiple of dt such as 2dt, both > 0), "
+            f"got {text!r}"
+        )
+    return head, ratio
+
+
+def _solref_text(solref: tuple[str, float] | None) -> str:
+    return "default" if solref is None else f"({solref[0]}, {solref[1]:g})"
+
+
+def solref_at(solref: tuple[str, float] | None, dt: float) -> tuple[float, float] | None:
+    """A parsed ``--solref`` at physics step ``dt``: (time constant s, damping ratio)."""
+    if solref is None:
+        return None
+    head, ratio = solref
+    tc = float(head.removesuffix("dt")) * (dt if head.endswith("dt") else 1.0)
+    return tc, ratio
+
+
 def main(argv: list[str] | None = None) -> int:
     """Print the parity table (and optionally write it as JSON)."""
     parser = argparse.ArgumentParser(
@@ -215,6 +244,52 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--noslip-iterations", type=int, default=0, help="MuJoCo's noslip iterations (0: off)"
     )
+    parser.add_argument("--impratio", type=float, default=1.0, help="MuJoCo's impratio")
+    parser.add_argument(
+        "--solref",
+        type=_parse_solref,
+        help="MuJoCo's contact solref TIMECONST,DAMPRATIO, the time constant in s or as a "
+        "multiple of dt (2dt,1); default MuJoCo's (0.02, 1)",
+    )
+    parser.add_argument(
+        "--solimp",
+        type=_parse_floats(3, "DMIN,DMAX,WIDTH"),
+        help="MuJoCo's contact solimp DMIN,DMAX,WIDTH (m); default MuJoCo's (0.9, 0.95, 0.001)",
+    )
+    parser.add_argument(
+        "--condim",
+        type=int,
+        choices=(1, 3, 4, 6),
+        default=3,
+        help="MuJoCo's contact dimension (default 3: tangential friction, as irondog)",
+    )
+    parser.add_argument(
+        "--contacts",
+        action="store_true",
+        help="also print MuJoCo's stance contacts on the replay from the spawn "
+        "(mujoco_reference.stance_contacts): dropouts, stance slip, penetration",
+    )
+    parser.add_argument(
+        "--integrator",
+        choices=tuple(mjr.INTEGRATORS),
+        default="implicitfast",
+        help="MuJoCo's integrator (default implicitfast; discrete: the servo PD inside the "
+        "contact solve, as the tree engine's implicit PD)",
+    )
+    parser.add_argument(
+        "--sixbar",
+        choices=mjr.SIXBAR_MODES,
+        default="exact",
+        help="MuJoCo's tibia servos: the exact six-bar updated every physics step (default, as "
+        "irondog) or the tendon linearised at the standing ratio (the timed model)",
+    )
+    parser.add_argument(
+        "--derating",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="MuJoCo's servo force limits: irondog's torque–speed bounds at each step's shaft "
+        "speed (default) or the constant stall torque (--no-derating, the timed model)",
+    )
     parser.add_argument("--json", type=Path, metavar="PATH", help="write the rows as JSON")
     args = parser.parse_args(argv)
     engines = [e for e in args.engines.split(",") if e]
@@ -227,13 +302,30 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--latency: expected an int in [0, 10] (control steps), got {args.latency}")
     if args.noslip_iterations < 0:
         parser.error(f"--noslip-iterations: expected an int >= 0, got {args.noslip_iterations}")
-    model_kw = {"cone": args.cone, "noslip_iterations": args.noslip_iterations}
+    if not (math.isfinite(args.impratio) and args.impratio > 0.0):
+        parser.error(f"--impratio: expected a finite number > 0, got {args.impratio}")
+    if args.solimp is not None and not (
+        0.0 < args.solimp[0] <= args.solimp[1] < 1.0 and args.solimp[2] > 0.0
+    ):
+        parser.error(f"--solimp: expected 0 < DMIN <= DMAX < 1 and WIDTH > 0, got {args.solimp}")
+    model_kw: dict[str, Any] = {
+        "cone": args.cone,
+        "noslip_iterations": args.noslip_iterations,
+        "integrator": args.integrator,
+        "impratio": args.impratio,
+        "solimp": args.solimp,
+        "condim": args.condim,
+    }
+    servo_kw: dict[str, Any] = {"sixbar": args.sixbar, "derating": args.derating}
 
     seeded = args.seeds > 0
     what = f"{args.seeds} seeded replays, mean ± std" if seeded else "one replay from the spawn"
     print(
         f"5 s trot replay, {what}; latency {args.latency}; MuJoCo {mujoco.__version__} "
-        f"({args.cone} cone, noslip {args.noslip_iterations})"
+        f"({args.integrator}, {args.cone} cone, noslip {args.noslip_iterations}, "
+        f"impratio {args.impratio:g}, solref {_solref_text(args.solref)}, "
+        f"solimp {'default' if args.solimp is None else args.solimp}, condim {args.condim}; "
+        f"six-bar {args.sixbar}, derating {'on' if args.derating else 'off'})"
     )
     print(
         "| model | dt (ms) | distance (m) | roll range (°) | pitch range (°) "
@@ -243,7 +335,8 @@ def main(argv: list[str] | None = None) -> int:
     results: list[dict[str, Any]] = []
     deg = 180.0 / math.pi
     for dt in args.dts:
-        ref = summary(*mujoco_rows(dt, args.latency, args.seeds, **model_kw))
+        dt_kw = {**model_kw, "solref": solref_at(args.solref, dt)}
+        ref = summary(*mujoco_rows(dt, args.latency, args.seeds, **servo_kw, **dt_kw))
         rows = [("mujoco", ref)] + [
             (e, summary(*irondog_rows(e, dt, args.latency, args.seeds))) for e in engines
         ]
@@ -258,8 +351,37 @@ def main(argv: list[str] | None = None) -> int:
                 flush=True,
             )
             results.append({"model": name, "dt": dt, **row, "bars": ok})
+    contacts: list[dict[str, float]] = []
+    if args.contacts:
+        print(
+            "\nMuJoCo's stance contacts, the replay from the spawn after its first second, per "
+            "foot and second"
+        )
+        print(
+            "| dt (ms) | dropouts (1/s) | stance slip along x (mm/s) "
+            "| mean / largest penetration (mm) |"
+        )
+        print("|---|---|---|---|")
+        for dt in args.dts:
+            dt_kw = {**model_kw, "solref": solref_at(args.solref, dt)}
+            c = mjr.stance_contacts(dt, latency=args.latency, **servo_kw, **dt_kw)
+            print(
+                f"| {dt * 1e3:g} | {c['dropouts_per_s']:.1f} "
+                f"| {c['stance_slip_x_per_s'] * 1e3:+.1f} "
+                f"| {c['depth_mean_m'] * 1e3:.2f} / {c['depth_max_m'] * 1e3:.2f} |",
+                flush=True,
+            )
+            contacts.append({"dt": dt, **c})
     if args.json is not None:
-        out = {"seeds": args.seeds, "latency": args.latency, **model_kw, "rows": results}
+        out = {
+            "seeds": args.seeds,
+            "latency": args.latency,
+            **model_kw,
+            "solref": None if args.solref is None else _solref_text(args.solref),
+            **servo_kw,
+            "rows": results,
+            "contacts": contacts,
+        }
         args.json.write_text(json.dumps(out, indent=2) + "\n")
         print(f"wrote {args.json}")
     return 0

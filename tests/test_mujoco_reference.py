@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -168,6 +169,131 @@ def test_soft_friction_creeps_and_noslip_holds() -> None:
     assert np.all(np.abs(creep) < 0.05e-3), creep
 
 
+def test_collision_shapes_are_irondogs(model: mujoco.MjModel) -> None:
+    """irondog's collision shapes: the trunk box, the femur and tibia bars, the foot spheres; the
+    tibia bar stops one foot diameter short of the foot centre (not the URDF's full-length box,
+    whose end corners stick out past the sphere), and standing, only the spheres touch."""
+    config = tomllib.loads(irondog.make_robot().config_toml())
+    tibia, radius = config["tibia"], config["legs"]["foot_radius"]
+    assert mjr.FOOT_RADIUS == radius and mjr.TIBIA_LENGTH == tibia["length"]
+    assert mjr.TIBIA_BAR_LENGTH == pytest.approx(tibia["length"] - 2.0 * radius)
+    colliding = [g for g in range(model.ngeom) if model.geom_contype[g]]
+    links = sorted(model.body(model.geom_bodyid[g]).name for g in colliding)
+    legs = [f"{leg}_{part}" for leg in irondog.LEG_NAMES for part in ("femur", "tibia", "tibia")]
+    assert links == sorted(["trunk", *legs])
+    for g in colliding:
+        name = model.body(model.geom_bodyid[g]).name
+        if name == "trunk":
+            t = config["trunk"]
+            half = [t["length"] / 2, t["width"] / 2, t["height"] / 2]
+            np.testing.assert_allclose(model.geom_size[g], half)
+        elif name.endswith("_tibia") and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+            half = [tibia["width"] / 2, tibia["thickness"] / 2, mjr.TIBIA_BAR_LENGTH / 2]
+            np.testing.assert_allclose(model.geom_size[g], half)
+            np.testing.assert_allclose(model.geom_pos[g], [0.0, 0.0, -mjr.TIBIA_BAR_LENGTH / 2])
+    data = mujoco.MjData(model)
+    mjr.initial_state(model, data)
+    mjr.Servos(model, data, "standing").hold(mjr.standing_pose(), round(1.0 / 0.002))
+    touching = {int(data.contact[i].geom2) for i in range(data.ncon) if data.contact[i].dist < 0}
+    spheres = [g for g in colliding if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE]
+    assert touching == set(spheres)
+
+
+def test_torque_bounds_are_irondogs_law() -> None:
+    ts, w0 = STALL, mjr.SERVO_NO_LOAD_SPEED
+    assert w0 == tomllib.loads(irondog.make_robot().config_toml())["servo"]["no_load_speed"]
+    lo, hi = mjr.torque_bounds(np.array([0.0, 0.5, 1.0, -0.25, 3.0, -3.0]) * w0)
+    np.testing.assert_allclose(hi, [ts, 0.5 * ts, 0.0, ts, -ts, ts], atol=1e-12)
+    np.testing.assert_allclose(lo, [-ts, -ts, -ts, -0.75 * ts, -ts, ts], atol=1e-12)
+    assert np.all(lo <= hi)
+
+
+@pytest.mark.parametrize("sixbar", mjr.SIXBAR_MODES)
+def test_derating_sets_the_force_range_from_the_shaft_speed(sixbar: str) -> None:
+    model = mjr.build_model(0.002)
+    data = mujoco.MjData(model)
+    mjr.initial_state(model, data)
+    servos = mjr.Servos(model, data, sixbar, derating=True)
+    data.qvel[6:] = np.linspace(-12.0, 12.0, 12)  # shaft speeds beyond ±ω0 on some servos
+    target = mjr.standing_pose() + 0.3
+    servos.update(target)
+    mujoco.mj_forward(model, data)
+    ids = [model.actuator(n).id for n in irondog.JOINT_NAMES]
+    speed = data.actuator_velocity[ids]
+    np.testing.assert_allclose(servos.shaft_speeds(), speed, atol=1e-12)
+    lo, hi = mjr.torque_bounds(speed)
+    assert np.any(hi < STALL - 1.0) and np.any(lo > -STALL + 1.0)  # the derating binds
+    tau = mjr.SERVO_KP * (data.ctrl - data.actuator_length) - mjr.SERVO_KD * data.actuator_velocity
+    np.testing.assert_allclose(data.actuator_force[ids], np.clip(tau[ids], lo, hi), atol=1e-9)
+    # Without it, the range stays the constant stall torque.
+    plain = mjr.build_model(0.002)
+    pdata = mujoco.MjData(plain)
+    mjr.initial_state(plain, pdata)
+    mjr.Servos(plain, pdata, sixbar).update(target)
+    np.testing.assert_allclose(plain.actuator_forcerange, [[-STALL, STALL]] * 12)
+    with pytest.raises(ValueError, match=r"^derating: expected a bool"):
+        mjr.Servos(model, data, sixbar, derating=1)  # type: ignore[arg-type]
+
+
+def test_integrator_option() -> None:
+    assert mjr.build_model(0.002).opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    if mjr.INTEGRATORS["discrete"] is not None:
+        m = mjr.build_model(0.002, integrator="discrete")
+        assert m.opt.integrator == mjr.INTEGRATORS["discrete"]
+    with pytest.raises(ValueError, match=r"^integrator: expected one of"):
+        mjr.build_model(0.002, integrator="rk4")
+
+
+def test_contact_options() -> None:
+    m = mjr.build_model(
+        0.002, impratio=10.0, solref=(0.004, 1.5), solimp=(0.99, 0.995, 0.002), condim=6
+    )
+    assert m.opt.impratio == 10.0
+    colliding = [g for g in range(m.ngeom) if m.geom_contype[g] or m.geom_conaffinity[g]]
+    np.testing.assert_allclose(m.geom_solref[colliding], [[0.004, 1.5]] * len(colliding))
+    np.testing.assert_allclose(m.geom_solimp[colliding, :3], [[0.99, 0.995, 0.002]] * 14)
+    assert set(m.geom_condim[colliding].tolist()) == {6}
+    # The defaults are MuJoCo's.
+    d = mjr.build_model(0.002)
+    assert d.opt.impratio == 1.0 and set(d.geom_condim.tolist()) == {3}
+    np.testing.assert_allclose(d.geom_solref, [[0.02, 1.0]] * d.ngeom)
+    np.testing.assert_allclose(d.geom_solimp[:, :3], [[0.9, 0.95, 0.001]] * d.ngeom)
+    for kw, match in (
+        ({"impratio": 0.0}, "impratio"),
+        ({"solref": (0.01, -1.0)}, "solref"),
+        ({"solimp": (0.99, 0.9, 0.001)}, "solimp"),
+        ({"condim": 2}, "condim"),
+    ):
+        with pytest.raises(ValueError, match=rf"^{match}: expected"):
+            mjr.build_model(0.002, **kw)
+
+
+def test_hard_contacts_drop_the_stance_feet() -> None:
+    """MuJoCo makes a contact only while a pair penetrates: with near-hard contacts (solref
+    2·dt, solimp 0.999) a stance foot pushed back to zero depth leaves the solve and falls back
+    in a step later, many times a stance; the default soft contact keeps it (and sinks)."""
+    soft = mjr.stance_contacts(0.002, seconds=2.0)
+    hard = mjr.stance_contacts(
+        0.002, seconds=2.0, solref=(0.004, 1.0), solimp=(0.999,) * 2 + (1e-3,)
+    )
+    assert set(soft) == {"dropouts_per_s", "stance_slip_x_per_s", "depth_mean_m", "depth_max_m"}
+    assert hard["dropouts_per_s"] > 5.0 * max(soft["dropouts_per_s"], 1.0)
+    assert hard["depth_mean_m"] < 0.25 * soft["depth_mean_m"]
+    assert 1e-3 < soft["depth_mean_m"] < 4e-3
+
+
+def test_seeded_replays_report_tilts_and_take_the_model_options() -> None:
+    plain = mjr.seeded_replays(0.005, range(2), seconds=0.4)
+    for r in plain:
+        assert set(r) == {"seed", "distance_m", "fell", "roll_range_rad", "pitch_range_rad"}
+        assert 0.0 < r["roll_range_rad"] < 0.5 and 0.0 < r["pitch_range_rad"] < 0.5
+    # The model options and the servo emulation reach the replays.
+    assert mjr.seeded_replays(0.005, range(2), seconds=0.4, cone="pyramidal") != plain
+    assert mjr.seeded_replays(0.005, range(2), seconds=0.4, derating=True) != plain
+    exact = mjr.seeded_replays(0.005, range(2), seconds=0.4, sixbar="exact")
+    assert exact != plain and not any(r["fell"] for r in exact)
+
+
 def test_floor_contact_only(model: mujoco.MjModel) -> None:
     floor = model.geom("floor").id
     for a in range(model.ngeom):
@@ -297,7 +423,9 @@ def test_standing_holds_height() -> None:
     settled = mjr.stand_test(0.002, seconds=0.5, settle=0.5)
     assert settled["stand_height_change_m"] < 1e-3 and settled["stand_max_foot_slip_m"] < 2e-3
     assert settled["stand_ok"]
-    assert settled["stand_height_m"] == pytest.approx(r["stand_height_m"], abs=1e-4)
+    # 0.5 s against 1 s after the spawn: the trunk still rises 0.15 mm in between, as the soft
+    # contacts settle (209.16, 209.32, 209.47 and 209.50 mm at 0.25, 0.5, 1 and 2 s).
+    assert settled["stand_height_m"] == pytest.approx(r["stand_height_m"], abs=2e-4)
     with pytest.raises(ValueError, match=r"^settle: expected"):
         mjr.stand_test(0.002, seconds=0.1, settle=-1.0)
 
@@ -378,22 +506,25 @@ def test_main_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert data["largest_validated_dt"] == (0.004 if r["ok"] else None)
     assert data["latency_steps"] == 1 and data["sixbar"] == "standing"
     assert data["cone"] == "elliptic" and data["noslip_iterations"] == 0
+    assert data["integrator"] == "implicitfast" and data["derating"] is False
     assert "roll (°)" in printed and "latency 1 control steps" in printed
 
 
 def test_main_exact_sixbar(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "mj.json"
     argv = ["--quick", "--ladder", "0.005", "--sixbar", "exact", "--settle-s", "0.5"]
-    assert mjr.main([*argv, "--json", str(out)]) == 0
-    assert "six-bar exact" in capsys.readouterr().out
+    assert mjr.main([*argv, "--derating", "--json", str(out)]) == 0
+    assert "six-bar exact, derating on" in capsys.readouterr().out
     data = json.loads(out.read_text())
-    assert data["sixbar"] == "exact" and data["settle_s"] == 0.5
+    assert data["sixbar"] == "exact" and data["settle_s"] == 0.5 and data["derating"] is True
     (r,) = data["results"]
     assert r["stand_ok"] and not r["trot_fell"] and r["ok"]
     with pytest.raises(SystemExit):
         mjr.main(["--latency", "-1"])
     with pytest.raises(SystemExit):
         mjr.main(["--noslip-iterations", "-1"])
+    with pytest.raises(SystemExit):
+        mjr.main(["--integrator", "rk4"])
 
 
 def test_help() -> None:

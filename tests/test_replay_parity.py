@@ -28,10 +28,33 @@ def test_bad_arguments_are_refused() -> None:
         ["--dts", "fast"],
         ["--cone", "round"],
         ["--noslip-iterations", "-2"],
+        ["--integrator", "rk4"],
+        ["--solref", "2dt"],
+        ["--solref", "fast,1"],
+        ["--solref", "0.01,-1"],
+        ["--solimp", "0.9,0.95"],
+        ["--solimp", "0.99,0.9,0.001"],
+        ["--impratio", "0"],
+        ["--condim", "2"],
+        ["--sixbar", "linear"],
     ):
         with pytest.raises(SystemExit) as e:
             replay_parity.main(argv)
         assert e.value.code == 2, argv
+
+
+def test_solref_in_seconds_or_steps() -> None:
+    assert replay_parity.solref_at(None, 0.005) is None
+    assert replay_parity.solref_at(replay_parity._parse_solref("0.01,1"), 0.005) == (0.01, 1.0)
+    tc, ratio = replay_parity.solref_at(replay_parity._parse_solref("2dt,1.5"), 0.005) or (0, 0)
+    assert tc == pytest.approx(0.01) and ratio == 1.5
+
+
+def test_contacts_table(capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["--engines", "", "--dts", "0.005", "--sixbar", "standing", "--no-derating"]
+    assert replay_parity.main([*argv, "--contacts"]) == 0
+    out = capsys.readouterr().out
+    assert "| mujoco | 5 |" in out and "dropouts (1/s)" in out and "six-bar standing" in out
 
 
 def test_bars() -> None:
@@ -74,6 +97,11 @@ def test_seeded_rows_have_one_entry_per_seed() -> None:
     assert all(v.shape == (2,) for v in rows.values())
     assert rows["distance_m"][0] != rows["distance_m"][1]  # different noise, different replays
     assert 0.20 < height < 0.215 and not rows["fell"].any()
+    # The default MuJoCo servos: the exact six-bar and the derating, every physics step.
+    exact, exact_height = replay_parity.mujoco_rows(0.005, 1, 2, sixbar="exact", derating=True)
+    assert all(v.shape == (2,) for v in exact.values()) and not exact["fell"].any()
+    assert not np.array_equal(exact["distance_m"], rows["distance_m"])
+    assert abs(exact_height - height) < 1e-3
     rows, height = replay_parity.irondog_rows("tree", 0.005, 1, 2)
     assert all(v.shape == (2,) for v in rows.values())
     assert 0.20 < height < 0.215 and not rows["fell"].any()

@@ -9,7 +9,7 @@ docs/architecture.md ("Performance targets"):
 * **Actuators.** A MuJoCo position actuator with ``kp`` and ``kv = kd`` gives
   ``τ = clamp(kp·(x* − x) − kd·ẋ, ±τs)`` on its transmission's length x: the servo PD with its
   damping *inside* the torque limit, irondog's servo law (``rust/irondog-sim/src/servo.rs``)
-  minus its speed derating. The coxa and femur actuators act on their joints (x = q). Joint
+  minus its speed derating (below). The coxa and femur actuators act on their joints (x = q). Joint
   ``damping`` would act outside the clamp (an unlimited extra torque), so it is not used. ``τs``
   is the stall torque (3.4323 N·m) of every servo; the joints' own ``actuatorfrcrange`` (the
   URDF importer sets it from ``<limit effort>``) is switched off, since it would clamp the *sum*
@@ -35,22 +35,34 @@ docs/architecture.md ("Performance targets"):
 * **Latency.** irondog's servos act on a target ``servo.latency`` control steps (1) after it is
   commanded; the replays here shift their targets by the same count (:func:`delayed`), holding
   the standing pose before the first one arrives.
-* **Integrator** ``implicitfast``: the actuator damping ``kd`` is integrated implicitly. With the
-  armature, ``kd/J`` = 250 s⁻¹, so explicit (semi-implicit Euler) damping would only be stable up
-  to dt ≈ 2·J/kd ≈ 8 ms; implicitfast removes that limit at no cost (no RNE derivatives).
-* **Contacts.** Only robot geoms against the floor: the foot spheres (r = 0.01 m) and the femur
-  and tibia boxes, as in irondog's rapier world. The trunk and coxa boxes do not collide (so
-  ``discardvisual`` drops them; the URDF's explicit inertials keep the mass), and no robot geom
-  collides with another (``contype = 1, conaffinity = 0`` on the collision geoms of
-  the robot, ``contype = 0, conaffinity = 1`` on the floor). Friction ``friction`` on both sides
-  (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``). The friction cone
-  is ``elliptic`` (``cone``): irondog's engines bound the tangential force by a Coulomb disc,
-  which MuJoCo's default pyramid approximates by four edges; the pyramid's softer friction
-  lets the stance feet creep, which narrows the trot's pitch range by 1.3–2.5° (docs/performance.md,
-  "The same robot in MuJoCo"). Everything else (condim 3, solref (0.02, 1), solimp (0.9, 0.95,
-  0.001, 0.5, 2), no noslip, solver Newton, gravity −9.81) is MuJoCo's default: a stiffer
-  contact (solimp near 1) makes MuJoCo's trot walk backward, an artifact of MuJoCo's contacts
-  rather than irondog's robot.
+* **Integrator** ``implicitfast`` (``integrator``): the actuator damping ``kd`` is integrated
+  implicitly. With the armature, ``kd/J`` = 250 s⁻¹, so explicit (semi-implicit Euler) damping
+  would only be stable up to dt ≈ 2·J/kd ≈ 8 ms; implicitfast removes that limit at no cost (no
+  RNE derivatives). ``"discrete"`` (MuJoCo >= 3.13) solves the contacts in the metric
+  M + dt·kd·aaᵀ + dt²·kp·aaᵀ, the tree engine's implicit PD, but its soft contact rows then
+  damp more as dt grows: at 5 ms the trot replay walks 22% less than at 0.5 ms and the stand
+  is 0.5 mm higher, where implicitfast stands at the same height at every dt and walks within
+  5% of its 0.5 ms figure at 5 ms (docs/mujoco_parity.md). So implicitfast stays the default.
+* **Contacts.** Only robot geoms against the floor, with irondog's collision shapes (both
+  engines, ``LinkBox::of_model`` in ``rust/irondog-sim/src/tree/contact.rs``): the trunk box,
+  the femur bars, the tibia bars and the foot spheres (r = ``legs.foot_radius``). The URDF's
+  tibia box runs to the foot centre, so its end corners, 13.5 mm from it, stick out past the
+  10 mm sphere and touched the floor first (the back legs stood on them); here it is irondog's
+  bar, ``TIBIA_BAR_LENGTH`` from the knee, one foot diameter short. The coxae do not collide
+  (so ``discardvisual`` drops them; the URDF's explicit inertials keep the mass), and no robot
+  geom collides with another (``contype = 1, conaffinity = 0`` on the collision geoms of the
+  robot, ``contype = 0, conaffinity = 1`` on the floor). Friction ``friction`` on both sides
+  (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``), condim 3: a
+  point contact with tangential friction only, as irondog's (MuJoCo's torsional and rolling
+  coefficients act only with condim 4 and 6). The friction cone is ``elliptic`` (``cone``):
+  irondog's engines bound the tangential force by a Coulomb disc, which MuJoCo's default
+  pyramid approximates by four edges. solref (0.02, 1), solimp (0.9, 0.95, 0.001, 0.5, 2),
+  impratio 1 and no noslip stay MuJoCo's defaults: irondog's contacts are hard, but MuJoCo's
+  hard limit (solref 2·dt, solimp near 1) is not that robot. MuJoCo makes a contact only for a
+  penetrating pair, so a stance foot pushed back to zero depth leaves the solve, and the next
+  step's servo torque drives it into the floor and back along it (10–20 dropouts per foot per
+  second; irondog's speculative contact keeps the foot in the solve from 5 mm off): the trot
+  then walks backward, which neither irondog engine does (docs/mujoco_parity.md).
 
 The validation test (the same as irondog's): stand 2 s holding the Table 5 pose (trunk height
 within 5 mm of its start and every foot slipping less than 2 mm horizontally), after a landing
@@ -59,14 +71,17 @@ replay of 5 s of the baseline trot's joint targets from the spawn without a fall
 < 0.10 m or |roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz control rate,
 physics at dt. :func:`validate_control_rate` is the variant that ``train/benchmark.py`` runs in
 both engines: checks after every control step (what irondog's batch can observe);
-:func:`seeded_replays` is the MuJoCo side of its seeded-mean convergence test. Measured
-figures, before and after the six-bar tendon and the latency: docs/performance.md ("Against
-MuJoCo"). Run ``python train/mujoco_reference.py --help``.
+:func:`seeded_replays` is the MuJoCo side of its seeded-mean convergence test and of
+``scripts/replay_parity.py``. Measured figures: docs/performance.md ("Against MuJoCo") and
+docs/mujoco_parity.md. Run ``python train/mujoco_reference.py --help``.
 
-What still differs from irondog's servos, as far as MuJoCo goes:
+What still differs from irondog's robot, as far as MuJoCo goes:
 
 * **Torque–speed derating.** irondog's bounds fall linearly to zero drive torque at the no-load
-  speed (8.06 rad/s); MuJoCo's ``forcerange`` is the constant ±τs.
+  speed (8.06 rad/s, :func:`torque_bounds`); a MuJoCo ``forcerange`` is a constant, so the model
+  as built (and timed) has ±τs. ``derating=True`` (:class:`Servos`) sets each step's range from
+  the shaft speed at its start, a Python step per physics step; irondog's tree instead
+  re-solves a step whose end-of-step torque leaves the bounds.
 * **The six-bar's nonlinearity.** The default tendon is the linearisation at r₀: over the trot
   r runs from −1.185 to −1.057, so away from the standing pose the knee stiffness kp/r₀² is up
   to 20% below the exact kp/r² and the knee torque limit τs/|r₀| up to 11% below τs/|r|, and
@@ -75,12 +90,14 @@ What still differs from irondog's servos, as far as MuJoCo goes:
   for the rotor's velocity-product force.
 * **Contacts.** MuJoCo's soft contacts (solref/solimp, Newton) against rapier's (PGS, its
   softness, the anchored foot friction of ``rapier/contacts.rs``) or the tree engine's (a
-  velocity-level solve, exact Coulomb disc, Baumgarte β, anchored stance feet): standing under
-  friction loads MuJoCo's feet sink 0.7–1.0 mm (the back tibia boxes touch), irondog's
-  0–0.04 mm, and MuJoCo's friction creeps where irondog's stance feet hold
-  (``noslip_iterations`` removes that creep).
+  speculative velocity-level solve, exact Coulomb disc, Baumgarte β, anchored stance feet):
+  standing, MuJoCo's feet sink 0.68 mm (front) and 1.41 mm (back), irondog's 0–0.04 mm, and
+  MuJoCo's back feet creep 0.67 mm outward to where they would rest without friction, where
+  irondog's hold (``noslip_iterations`` removes that creep). MuJoCo's joint limits are soft
+  too (solreflimit (0.02, 1)); the trot does not reach them.
 * **Rest.** No deadband in either (``servo.deadband`` = 0), no encoder or IMU noise here; MuJoCo
-  integrates the servo damping implicitly (implicitfast), irondog's default law is explicit.
+  integrates the servo damping implicitly (implicitfast), irondog's rapier engine explicitly
+  and its tree engine implicitly inside the contact solve (``physics.tree.implicit_pd``).
 """
 
 from __future__ import annotations
@@ -111,8 +128,6 @@ FloatArray = npt.NDArray[np.float64]
 
 #: The control period (s): targets are held over each control step.
 CONTROL_DT = 0.02
-#: The foot sphere radius (m), as in the URDF.
-FOOT_RADIUS = 0.01
 #: The default dt ladder (s).
 DEFAULT_LADDER = (0.001, 0.002, 0.004, 0.005, 0.008, 0.010)
 #: Stand test: duration (s), height tolerance (m), foot slip tolerance (m).
@@ -126,10 +141,26 @@ FALL_HEIGHT = 0.10
 FALL_TILT = math.radians(60.0)
 
 
+@functools.cache
+def _robot_config() -> dict[str, Any]:
+    config: dict[str, Any] = tomllib.loads(irondog.make_robot().config_toml())
+    return config
+
+
 def servo_table() -> dict[str, Any]:
     """The default robot config's ``[servo]`` table (stall torque N·m, no-load speed rad/s)."""
-    table: dict[str, Any] = tomllib.loads(irondog.make_robot().config_toml())["servo"]
+    table: dict[str, Any] = dict(_robot_config()["servo"])
     return table
+
+
+#: The foot sphere radius (m): the config's ``legs.foot_radius``, the URDF's sphere.
+FOOT_RADIUS = float(_robot_config()["legs"]["foot_radius"])
+#: The tibia length (m), knee to foot centre: the config's ``tibia.length``.
+TIBIA_LENGTH = float(_robot_config()["tibia"]["length"])
+#: The length (m) of irondog's tibia collision bar, hanging from the knee: one foot diameter
+#: short of the foot centre, so that only the sphere touches there (``LinkBox::of_model`` in
+#: ``rust/irondog-sim/src/tree/contact.rs``, the rapier world's tibia collider).
+TIBIA_BAR_LENGTH = TIBIA_LENGTH - 2.0 * FOOT_RADIUS
 
 
 # irondog's servo gains, rotor armature, stall torque and latency: the robot config's `[servo]`
@@ -139,7 +170,17 @@ SERVO_KP = float(servo_table()["kp"])
 SERVO_KD = float(servo_table()["kd"])
 SERVO_ARMATURE = float(servo_table()["armature"])
 SERVO_STALL = float(servo_table()["stall_torque"])
+SERVO_NO_LOAD_SPEED = float(servo_table()["no_load_speed"])
 SERVO_LATENCY = int(servo_table()["latency"])
+
+
+def torque_bounds(speed: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
+    """irondog's servo torque bounds (lo, hi) in N·m at shaft speed ``speed`` (rad/s): the drive
+    torque derated linearly to zero at the no-load speed ω0, capped at the stall torque τs,
+    ``[max(−τs, −τs·(1 + ω/ω0)), min(τs, τs·(1 − ω/ω0))]`` (``ServoParams::torque_bounds``)."""
+    w = np.asarray(speed, dtype=np.float64) / SERVO_NO_LOAD_SPEED
+    ts = SERVO_STALL
+    return np.clip(-ts * (1.0 + w), -ts, ts), np.clip(ts * (1.0 - w), -ts, ts)
 
 
 def leg_side(leg: str) -> float:
@@ -188,6 +229,12 @@ def delayed(targets: FloatArray, latency: int, initial: FloatArray) -> FloatArra
 
 #: MuJoCo's friction cones by name (:func:`build_model`'s ``cone``).
 CONES = {"elliptic": mujoco.mjtCone.mjCONE_ELLIPTIC, "pyramidal": mujoco.mjtCone.mjCONE_PYRAMIDAL}
+#: MuJoCo's integrators by name (:func:`build_model`'s ``integrator``); ``discrete`` needs
+#: MuJoCo >= 3.13 (None before).
+INTEGRATORS = {
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "discrete": getattr(mujoco.mjtIntegrator, "mjINT_DISCRETE", None),
+}
 
 
 def build_model(
@@ -199,6 +246,11 @@ def build_model(
     friction: float = 1.0,
     cone: str = "elliptic",
     noslip_iterations: int = 0,
+    integrator: str = "implicitfast",
+    impratio: float = 1.0,
+    solref: tuple[float, float] | None = None,
+    solimp: tuple[float, float, float] | None = None,
+    condim: int = 3,
 ) -> mujoco.MjModel:
     """The MuJoCo model of irondog's exported robot at physics step ``dt``.
 
@@ -206,10 +258,15 @@ def build_model(
     with ``kv = kd``), ``armature`` (kg·m²) the reflected rotor inertia of every servo and
     ``friction`` the foot/leg–floor friction coefficient. ``cone`` is MuJoCo's friction cone
     (:data:`CONES`; ``"elliptic"``, the Coulomb disc of irondog's engines, or MuJoCo's default
-    ``"pyramidal"``) and ``noslip_iterations`` its noslip post-solve (0: off, MuJoCo's
-    default). Actuator i is servo i of ``JOINT_NAMES`` (the tibia ones on their six-bar
-    tendons; ``ctrl`` is :func:`servo_ctrl` of the joint targets). See the module doc for the
-    choices.
+    ``"pyramidal"``), ``noslip_iterations`` its noslip post-solve (0: off, MuJoCo's
+    default) and ``integrator`` one of :data:`INTEGRATORS` (``"implicitfast"``, or
+    ``"discrete"``: the servo PD inside the contact solve, as irondog's tree engine; module
+    doc). ``impratio``, ``solref`` (time constant s, damping ratio), ``solimp`` (dmin, dmax,
+    width m) and ``condim`` set MuJoCo's contact softness and dimension on every colliding geom
+    (None: MuJoCo's defaults, (0.02, 1) and (0.9, 0.95, 0.001)), for the contact study of
+    docs/mujoco_parity.md. Actuator i is servo i of ``JOINT_NAMES`` (the tibia ones on their
+    six-bar tendons; ``ctrl`` is :func:`servo_ctrl` of the joint targets). See the module doc
+    for the choices.
     """
     if not (math.isfinite(dt) and dt > 0.0):
         raise ValueError(f"dt must be a finite number > 0, got {dt}")
@@ -217,15 +274,41 @@ def build_model(
         raise ValueError(f"cone: expected one of {tuple(CONES)}, got {cone!r}")
     if not (isinstance(noslip_iterations, int) and noslip_iterations >= 0):
         raise ValueError(f"noslip_iterations: expected an int >= 0, got {noslip_iterations!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"integrator: expected one of {tuple(INTEGRATORS)}, got {integrator!r}")
+    if not (math.isfinite(impratio) and impratio > 0.0):
+        raise ValueError(f"impratio: expected a finite number > 0, got {impratio!r}")
+    if solref is not None and not (
+        len(solref) == 2 and all(math.isfinite(v) and v > 0.0 for v in solref)
+    ):
+        raise ValueError(
+            f"solref: expected (time constant s, damping ratio), both > 0, got {solref!r}"
+        )
+    if solimp is not None and not (
+        len(solimp) == 3 and 0.0 < solimp[0] <= solimp[1] < 1.0 and solimp[2] > 0.0
+    ):
+        raise ValueError(
+            f"solimp: expected (dmin, dmax, width m), 0 < dmin <= dmax < 1, width > 0, "
+            f"got {solimp!r}"
+        )
+    if condim not in (1, 3, 4, 6):
+        raise ValueError(f"condim: expected one of (1, 3, 4, 6), got {condim!r}")
+    mj_integrator = INTEGRATORS[integrator]
+    if mj_integrator is None:
+        raise ValueError(
+            f"integrator: 'discrete' needs MuJoCo >= 3.13, this is {mujoco.__version__}; "
+            "pass integrator='implicitfast'"
+        )
     spec = mujoco.MjSpec.from_string(irondog.urdf())
     spec.compiler.fusestatic = False  # keep the (massless, welded) foot bodies
     spec.compiler.discardvisual = True  # the URDF's visual geoms duplicate the collision ones
     # The URDF inertias are boxes (valid, no balancing needed); keep them as given.
     spec.compiler.balanceinertia = False
     spec.option.timestep = dt
-    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.integrator = mj_integrator
     spec.option.cone = CONES[cone]
     spec.option.noslip_iterations = noslip_iterations
+    spec.option.impratio = impratio
 
     trunk = spec.body("trunk")
     trunk.add_freejoint(name="root")
@@ -237,16 +320,28 @@ def build_model(
     floor.conaffinity = 1
     floor.friction = [friction, floor.friction[1], floor.friction[2]]
 
-    # Floor contact only: foot spheres and femur/tibia boxes touch the floor, nothing else
-    # touches anything.
+    # Floor contact only, with irondog's collision shapes: the trunk box, the femur and tibia
+    # bars and the foot spheres touch the floor (the coxae don't), nothing touches anything else.
     for geom in spec.geoms:
         if geom.name == "floor":
             continue
         link = geom.parent.name
-        collides = link.endswith(("_femur", "_tibia"))
+        collides = link == "trunk" or link.endswith(("_femur", "_tibia"))
+        if link.endswith("_tibia") and geom.type == mujoco.mjtGeom.mjGEOM_BOX:
+            # The URDF's tibia box runs to the foot centre, so its end corners (13.5 mm from
+            # it) stick out past the 10 mm sphere and touch the floor first; irondog's bar
+            # stops one foot diameter short (TIBIA_BAR_LENGTH).
+            geom.size = [geom.size[0], geom.size[1], TIBIA_BAR_LENGTH / 2.0]
+            geom.pos = [0.0, 0.0, -TIBIA_BAR_LENGTH / 2.0]
         geom.contype = 1 if collides else 0
         geom.conaffinity = 0
         geom.friction = [friction, geom.friction[1], geom.friction[2]]
+    for geom in spec.geoms:  # the floor too: a pair's solref/solimp mix its two geoms'
+        geom.condim = condim
+        if solref is not None:
+            geom.solref = list(solref)
+        if solimp is not None:
+            geom.solimp = [*solimp, geom.solimp[3], geom.solimp[4]]
 
     for name in irondog.JOINT_NAMES:
         joint = spec.joint(name)
@@ -333,13 +428,27 @@ class Servos:
       the exact moment arms, as in irondog. MuJoCo holds the coefficients constant within a
       step, so the rotor's velocity-product force J·a·(1/r)'·k̇² is missing. It changes
       ``model`` (``wrap_prm``); rebuild the model to go back.
+
+    With ``derating``, before every physics step each actuator's ``forcerange`` becomes
+    irondog's torque–speed bounds (:func:`torque_bounds`) at its shaft's speed ṡ = a·q̇ at the
+    start of the step (MuJoCo's force limits are constants within a step; irondog's tree
+    re-solves a step whose end-of-step torque leaves them). It changes ``model``
+    (``actuator_forcerange``); rebuild the model to go back. Either option makes each physics
+    step a Python call.
     """
 
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, sixbar: str) -> None:
+    def __init__(
+        self, model: mujoco.MjModel, data: mujoco.MjData, sixbar: str, derating: bool = False
+    ) -> None:
         if sixbar not in SIXBAR_MODES:
             raise ValueError(f"sixbar: expected one of {SIXBAR_MODES}, got {sixbar!r}")
-        self.model, self.data, self.sixbar = model, data, sixbar
+        if not isinstance(derating, bool):
+            raise ValueError(f"derating: expected a bool, got {derating!r}")
+        self.model, self.data, self.sixbar, self.derating = model, data, sixbar, derating
         self.qpos_adr = _joint_qpos_adr(model)
+        self.dof = np.array(
+            [model.jnt_dofadr[model.joint(n).id] for n in irondog.JOINT_NAMES], dtype=np.intp
+        )
         self.side = np.array([leg_side(leg) for leg in irondog.LEG_NAMES])
         self.femur = np.arange(4) * 3 + 1
         self.knee = self.femur + 1
@@ -357,23 +466,38 @@ class Servos:
 
     def update(self, q: FloatArray) -> None:
         """Set ``ctrl`` for the joint targets ``q`` (rad, ``JOINT_NAMES``) at the current pose
-        (``"exact"``: the tibia tendons' knee coefficients too)."""
+        (``"exact"``: the tibia tendons' knee coefficients too; ``derating``: the force
+        ranges at the current speeds)."""
         if self.sixbar == "standing":
             self.data.ctrl[self.act] = servo_ctrl(q)
-            return
-        ctrl = np.array(q, dtype=np.float64)
-        target = irondog.sixbar.servo_from_knee(self.side * q[self.femur], q[self.knee])
-        pose = self.data.qpos[self.qpos_adr]
-        femur = self.side * pose[self.femur]
-        servo = irondog.sixbar.servo_from_knee(femur, np.clip(pose[self.knee], *self.knee_range))
-        inv_r = 1.0 / irondog.sixbar.transmission_ratio(femur, servo)
-        self.model.wrap_prm[self.slot] = inv_r
-        ctrl[self.knee] = -femur + inv_r * pose[self.knee] + (target - servo)
-        self.data.ctrl[self.act] = ctrl
+        else:
+            ctrl = np.array(q, dtype=np.float64)
+            target = irondog.sixbar.servo_from_knee(self.side * q[self.femur], q[self.knee])
+            pose = self.data.qpos[self.qpos_adr]
+            femur = self.side * pose[self.femur]
+            knee = np.clip(pose[self.knee], *self.knee_range)
+            servo = irondog.sixbar.servo_from_knee(femur, knee)
+            inv_r = 1.0 / irondog.sixbar.transmission_ratio(femur, servo)
+            self.model.wrap_prm[self.slot] = inv_r
+            ctrl[self.knee] = -femur + inv_r * pose[self.knee] + (target - servo)
+            self.data.ctrl[self.act] = ctrl
+        if self.derating:
+            lo, hi = torque_bounds(self.shaft_speeds())
+            self.model.actuator_forcerange[self.act, 0] = lo
+            self.model.actuator_forcerange[self.act, 1] = hi
+
+    def shaft_speeds(self) -> FloatArray:
+        """The servo shaft speeds (rad/s, ``JOINT_NAMES`` order) at the current velocity, on
+        the tendons' current coefficients: the joint speed for a coxa or femur servo,
+        −side·q̇_femur + q̇_knee·(1/r) for a tibia servo."""
+        v = np.asarray(self.data.qvel[self.dof], dtype=np.float64)
+        w = v.copy()
+        w[self.knee] = -self.side * v[self.femur] + self.model.wrap_prm[self.slot] * v[self.knee]
+        return w
 
     def hold(self, q: FloatArray, nstep: int) -> None:
         """``nstep`` physics steps towards the joint targets ``q`` (rad, ``JOINT_NAMES``)."""
-        if self.sixbar == "standing":
+        if self.sixbar == "standing" and not self.derating:
             self.update(q)
             mujoco.mj_step(self.model, self.data, nstep=nstep)
             return
@@ -417,6 +541,7 @@ def stand_test(
     seconds: float = STAND_SECONDS,
     sixbar: str = "standing",
     settle: float = 0.0,
+    derating: bool = False,
     **model_kw: Any,
 ) -> dict[str, Any]:
     """Stand ``seconds`` at physics step ``dt`` holding the standing pose (tibia servos as
@@ -428,7 +553,7 @@ def stand_test(
         raise ValueError(f"settle: expected a finite number >= 0 (s), got {settle}")
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
-    servos = Servos(model, data, sixbar)
+    servos = Servos(model, data, sixbar, derating)
     initial_state(model, data)
     pose = standing_pose()
     servos.hold(pose, round(settle / dt))
@@ -466,6 +591,7 @@ def trot_replay_test(
     vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
+    derating: bool = False,
     **model_kw: Any,
 ) -> dict[str, Any]:
     """Replay ``seconds`` of the trot's joint targets open loop from the standing state at
@@ -478,7 +604,7 @@ def trot_replay_test(
     ``trot_max_actuator_force`` (the largest |actuator force| / its limit)."""
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
-    servos = Servos(model, data, sixbar)
+    servos = Servos(model, data, sixbar, derating)
     initial_state(model, data)
     rows = delayed(trot_targets(seconds, CONTROL_DT, vx), latency, standing_pose())
     counts = _hold_counts(len(rows), dt, CONTROL_DT)
@@ -514,13 +640,14 @@ def validate(
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
     settle: float = 0.0,
+    derating: bool = False,
     **model_kw: Any,
 ) -> dict[str, Any]:
     """The validation test at physics step ``dt``: :func:`stand_test` (after ``settle``) and
     :func:`trot_replay_test` (with ``latency`` and ``sixbar``); ``ok`` if the robot stands and
     the trot does not fall."""
-    stand = stand_test(dt, sixbar=sixbar, settle=settle, **model_kw)
-    trot = trot_replay_test(dt, latency=latency, sixbar=sixbar, **model_kw)
+    stand = stand_test(dt, sixbar=sixbar, derating=derating, settle=settle, **model_kw)
+    trot = trot_replay_test(dt, latency=latency, sixbar=sixbar, derating=derating, **model_kw)
     out = {**stand, **trot}
     out["ok"] = bool(stand["stand_ok"] and not trot["trot_fell"])
     return out
@@ -531,11 +658,12 @@ def largest_validated_dt(
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
     settle: float = 0.0,
+    derating: bool = False,
     **model_kw: Any,
 ) -> tuple[float | None, list[dict[str, Any]]]:
     """Run :func:`validate` over the ``ladder`` of dt values. Returns the largest dt that passes
     (None if none does) and every result, in ladder order."""
-    results = [validate(dt, latency, sixbar, settle, **model_kw) for dt in ladder]
+    results = [validate(dt, latency, sixbar, settle, derating, **model_kw) for dt in ladder]
     passed = [r["dt"] for r in results if r["ok"]]
     return (max(passed) if passed else None), results
 
@@ -548,6 +676,7 @@ def validate_control_rate(
     vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
+    derating: bool = False,
     **model_kw: Any,
 ) -> dict[str, Any]:
     """The validation test as irondog's batch can observe it: every check after each control
@@ -565,7 +694,7 @@ def validate_control_rate(
         raise ValueError(f"settle: expected a finite number >= 0 (s), got {settle}")
     model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
-    servos = Servos(model, data, sixbar)
+    servos = Servos(model, data, sixbar, derating)
     feet = _foot_body_ids(model)
 
     initial_state(model, data)
@@ -622,17 +751,24 @@ def seeded_replays(
     seconds: float = TROT_SECONDS,
     vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
+    derating: bool = False,
+    **model_kw: Any,
 ) -> list[dict[str, Any]]:
     """Open-loop trot replays at physics step ``dt``, one per seed, each from
     :func:`initial_state` with the joint angles offset by ``numpy.random.default_rng(seed)``'s
     uniform draws in ±``joint_noise`` rad (irondog's initial joint noise; its latency line
-    starts filled with that pose, as irondog's does). A fall is checked after each control
-    step. Returns per seed ``seed``, ``distance_m`` (trunk x travelled, up to a fall) and
-    ``fell``: the MuJoCo side of the benchmark's seeded-mean convergence test."""
+    starts filled with that pose, as irondog's does); the servos as :class:`Servos`
+    (``sixbar``, ``derating``), ``model_kw`` to :func:`build_model`. A fall, the roll and the
+    pitch are checked after each control step. Returns per seed ``seed``, ``distance_m``
+    (trunk x travelled, up to a fall), ``fell``, ``roll_range_rad`` and ``pitch_range_rad``
+    (peak to peak over the control steps, up to a fall): the MuJoCo side of the benchmark's
+    seeded-mean convergence test and of ``scripts/replay_parity.py``."""
     if not (math.isfinite(joint_noise) and joint_noise >= 0.0):
         raise ValueError(f"joint_noise: expected a finite number >= 0 (rad), got {joint_noise}")
-    model = build_model(dt)
+    model = build_model(dt, **model_kw)
     data = mujoco.MjData(model)
+    servos = Servos(model, data, sixbar, derating)
     adr = _joint_qpos_adr(model)
     targets = trot_targets(seconds, CONTROL_DT, vx)
     counts = [int(n) for n in _hold_counts(len(targets), dt, CONTROL_DT)]
@@ -643,19 +779,108 @@ def seeded_replays(
         data.qpos[adr] = q0
         data.ctrl[:] = _ctrl_order(model, q0)
         mujoco.mj_forward(model, data)
-        rows = [_ctrl_order(model, r) for r in delayed(targets, latency, q0)]
         x0 = float(data.qpos[0])
         fell = False
-        for row, n in zip(rows, counts, strict=True):
-            data.ctrl[:] = row
-            mujoco.mj_step(model, data, nstep=n)
+        tilts: list[tuple[float, float]] = []
+        for row, n in zip(delayed(targets, latency, q0), counts, strict=True):
+            servos.hold(row, n)
             roll, pitch = _roll_pitch(data.qpos[3:7])
+            tilts.append((roll, pitch))
             z = float(data.qpos[2])
             if not (z >= FALL_HEIGHT and abs(roll) <= FALL_TILT and abs(pitch) <= FALL_TILT):
                 fell = True
                 break
-        out.append({"seed": seed, "distance_m": float(data.qpos[0]) - x0, "fell": fell})
+        ranges = _tilt_ranges(tilts)
+        out.append(
+            {
+                "seed": seed,
+                "distance_m": float(data.qpos[0]) - x0,
+                "fell": fell,
+                "roll_range_rad": ranges["trot_roll_range_rad"],
+                "pitch_range_rad": ranges["trot_pitch_range_rad"],
+            }
+        )
     return out
+
+
+def stance_contacts(
+    dt: float,
+    seconds: float = TROT_SECONDS,
+    latency: int = SERVO_LATENCY,
+    sixbar: str = "standing",
+    derating: bool = False,
+    skip: float = 1.0,
+    **model_kw: Any,
+) -> dict[str, float]:
+    """The foot contacts of the trot replay from the spawn (as :func:`trot_replay_test`), every
+    physics step after the first ``skip`` s, per foot and second: ``dropouts_per_s`` (a foot's
+    contact lost for at most 6 ms and back), ``stance_slip_x_per_s`` (m/s: the x travel of the
+    sphere's lowest material point over its stances, dropouts included; negative is backward)
+    and the touching spheres' mean and largest penetration ``depth_mean_m``, ``depth_max_m``.
+    ``model_kw`` go to :func:`build_model`."""
+    model = build_model(dt, **model_kw)
+    data = mujoco.MjData(model)
+    servos = Servos(model, data, sixbar, derating)
+    initial_state(model, data)
+    feet = _foot_body_ids(model)
+    floor = model.geom("floor").id
+    spheres = []
+    for leg in irondog.LEG_NAMES:
+        body = model.body(f"{leg}_tibia").id
+        spheres += [
+            g
+            for g in range(model.ngeom)
+            if model.geom_bodyid[g] == body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
+        ]
+    rows = delayed(trot_targets(seconds, CONTROL_DT), latency, standing_pose())
+    jac = np.zeros((3, model.nv))
+    touch: list[list[bool]] = []
+    step_x: list[list[float]] = []
+    depths: list[float] = []
+    for row, n in zip(rows, _hold_counts(len(rows), dt, CONTROL_DT), strict=True):
+        for _ in range(int(n)):
+            servos.hold(row, 1)
+            if data.time <= skip + 1e-9:
+                continue
+            # Contacts and poses are the step's start, qvel its end: J(q)·v⁺·dt is the step.
+            depth = {
+                int(c.geom2 if c.geom1 == floor else c.geom1): -float(c.dist)
+                for c in data.contact
+                if c.dist < 0.0
+            }
+            touch.append([g in depth for g in spheres])
+            depths += [depth[g] for g in spheres if g in depth]
+            xs = []
+            for body in feet:
+                point = data.xpos[body] - [0.0, 0.0, FOOT_RADIUS]
+                mujoco.mj_jac(model, data, jac, None, point, body)
+                xs.append(float(jac[0] @ data.qvel) * dt)
+            step_x.append(xs)
+    on = np.array(touch, dtype=bool).reshape(-1, 4)
+    dx = np.array(step_x).reshape(-1, 4)
+    stance = on.copy()
+    gap = math.ceil(0.006 / dt - 1e-9)
+    dropouts = 0
+    for i in range(4):
+        k = 1
+        while k < len(on):
+            if on[k - 1, i] and not on[k, i]:
+                j = k
+                while j < len(on) and not on[j, i]:
+                    j += 1
+                if j < len(on) and j - k <= gap:
+                    stance[k:j, i] = True
+                    dropouts += 1
+                k = j
+            else:
+                k += 1
+    span = len(on) * dt * 4.0  # foot-seconds
+    return {
+        "dropouts_per_s": dropouts / span if span else 0.0,
+        "stance_slip_x_per_s": float(np.sum(dx * stance)) / span if span else 0.0,
+        "depth_mean_m": float(np.mean(depths)) if depths else 0.0,
+        "depth_max_m": float(np.max(depths)) if depths else 0.0,
+    }
 
 
 def step_timing(
@@ -831,6 +1056,19 @@ def main(argv: list[str] | None = None) -> int:
         "friction's creep",
     )
     parser.add_argument(
+        "--integrator",
+        choices=tuple(INTEGRATORS),
+        default="implicitfast",
+        help="MuJoCo's integrator: implicitfast (the default) or discrete (the servo PD inside "
+        "the contact solve, as irondog's tree engine; MuJoCo >= 3.13)",
+    )
+    parser.add_argument(
+        "--derating",
+        action="store_true",
+        help="the validation with irondog's torque-speed bounds on the servos, set every "
+        "physics step (a Python step; the timing stays the constant-limit model)",
+    )
+    parser.add_argument(
         "--body-pose",
         action="store_true",
         help="instead: replay the body-pose scenario's targets at dt = 1, 2 and 5 ms and print "
@@ -839,7 +1077,12 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.body_pose:
         for dt in (0.001, 0.002, 0.005):
-            slip = body_pose_slip(dt, cone=args.cone, noslip_iterations=args.noslip_iterations)
+            slip = body_pose_slip(
+                dt,
+                cone=args.cone,
+                noslip_iterations=args.noslip_iterations,
+                integrator=args.integrator,
+            )
             cells = ", ".join(f"{k} {1e3 * v:.2f}" for k, v in slip.items())
             print(f"dt {dt * 1e3:g} ms: {cells}; worst {1e3 * max(slip.values()):.2f} mm")
         return 0
@@ -855,17 +1098,21 @@ def main(argv: list[str] | None = None) -> int:
         "kd": args.kd,
         "cone": args.cone,
         "noslip_iterations": args.noslip_iterations,
+        "integrator": args.integrator,
     }
     if not (math.isfinite(args.settle_s) and args.settle_s >= 0.0):
         parser.error(f"--settle-s: expected a finite number >= 0 (s), got {args.settle_s}")
-    best, results = largest_validated_dt(ladder, args.latency, args.sixbar, args.settle_s, **kw)
+    best, results = largest_validated_dt(
+        ladder, args.latency, args.sixbar, args.settle_s, args.derating, **kw
+    )
     for r in results:
         r.update(step_timing(r["dt"], 2.0, min_wall, **kw))
 
     print(
         f"MuJoCo {mujoco.__version__}, kp = {args.kp}, kd = {args.kd}, "
         f"latency {args.latency} control steps, six-bar {args.sixbar}, "
-        f"stand after a {args.settle_s:g} s landing, implicitfast, {args.cone} cone, "
+        f"derating {'on' if args.derating else 'off'}, "
+        f"stand after a {args.settle_s:g} s landing, {args.integrator}, {args.cone} cone, "
         f"noslip {args.noslip_iterations}"
     )
     print(
@@ -885,6 +1132,8 @@ def main(argv: list[str] | None = None) -> int:
             "kd": args.kd,
             "latency_steps": args.latency,
             "sixbar": args.sixbar,
+            "derating": args.derating,
+            "integrator": args.integrator,
             "cone": args.cone,
             "noslip_iterations": args.noslip_iterations,
             "settle_s": args.settle_s,
