@@ -91,7 +91,10 @@ pub struct WorldParams {
     pub friction: f64,
     /// The servos.
     pub servo: ServoParams,
-    /// Fix the trunk in space (legs-in-the-air tests).
+    /// Fix the trunk in space at its spawn pose (both engines; legs-in-the-air tests): the legs
+    /// move, the feet and leg links meet the ground, pushes do nothing. The trunk's box does
+    /// not meet the ground: rapier ignores a fixed body against it, and the tree engine fails a
+    /// step in which the ground would push on it. Default false.
     pub fixed_trunk: bool,
     /// Lowest foot point above the ground at the start (m); 0 = just touching.
     pub clearance: f64,

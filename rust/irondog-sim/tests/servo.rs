@@ -1,11 +1,17 @@
 //! The servo and six-bar actuation: (b) static knee load, (c) 60° no-load move time,
-//! (d) the torque limit, (e) determinism.
+//! (d) the torque limit, (e) determinism. The fixed-trunk tests (b) and (c) run on both engines.
 
+use irondog_core::config::EngineKind;
+use irondog_core::sixbar::SixBar;
 use irondog_core::{Leg, RobotModel};
-use irondog_sim::{Result, RobotWorld, WorldParams};
+use irondog_sim::{Physics, Result, RobotWorld, World, WorldParams};
 
-fn air(model: &RobotModel) -> WorldParams {
+const ENGINES: [EngineKind; 2] = [EngineKind::Rapier, EngineKind::Tree];
+
+/// The robot on `engine` with its trunk fixed and its feet 10 cm above the ground.
+fn air(model: &RobotModel, engine: EngineKind) -> WorldParams {
     let mut p = WorldParams::new(model);
+    p.engine = engine;
     p.fixed_trunk = true;
     p.clearance = 0.1;
     p
@@ -16,7 +22,7 @@ fn air(model: &RobotModel) -> WorldParams {
 #[test]
 fn transmission_is_virtual_work() -> Result<()> {
     let model = RobotModel::default();
-    let w = RobotWorld::new(&model, air(&model))?;
+    let w = RobotWorld::new(&model, air(&model, EngineKind::Rapier))?;
     let sb = w.sixbar();
     let h = 1e-6;
     for f in [-0.5, 0.0, 0.785, 1.2] {
@@ -37,14 +43,15 @@ fn transmission_is_virtual_work() -> Result<()> {
 
 /// (b) Physics: a known external knee load on a leg in the air (no gravity) is held by the tibia
 /// servo with τ_servo = −load · r, and the femur servo holds the six-bar's reaction
-/// τ_femur_servo = side · τ_servo (∂servo/∂femur = −1).
+/// τ_femur_servo = side · τ_servo (∂servo/∂femur = −1), on both engines.
 #[test]
 fn static_knee_load() -> Result<()> {
     let model = RobotModel::default();
-    let mut p = air(&model);
-    p.gravity = [0.0; 3];
-    for load in [0.5, -0.8] {
-        let mut w = RobotWorld::new(&model, p.clone())?;
+    let sb = SixBar::new(model.config.sixbar_geometry())?;
+    for (engine, load) in ENGINES.into_iter().flat_map(|e| [(e, 0.5), (e, -0.8)]) {
+        let mut p = air(&model, engine);
+        p.gravity = [0.0; 3];
+        let mut w = World::new(&model, p)?;
         let targets = w.servo_angles();
         let mut ext = [0.0; 12];
         for leg in Leg::ALL {
@@ -60,23 +67,23 @@ fn static_knee_load() -> Result<()> {
         for leg in Leg::ALL {
             let i = 3 * leg.index();
             let f = leg.side() * q[i + 1];
-            let s = w.sixbar().servo_from_knee(f, q[i + 2])?;
-            let r = w.sixbar().transmission_ratio(f, s)?;
+            let s = sb.servo_from_knee(f, q[i + 2])?;
+            let r = sb.transmission_ratio(f, s)?;
             let want = -load * r;
             println!(
-                "{leg} load {load}: servo {:.5} want {want:.5} (r {r:.4}); femur servo {:.5}",
+                "{engine:?} {leg} load {load}: servo {:.5} want {want:.5} (r {r:.4}); femur servo {:.5}",
                 ts[i + 2],
                 ts[i + 1]
             );
             assert!(
                 (ts[i + 2] - want).abs() < 0.02 * want.abs(),
-                "{leg}: {} vs {want}",
+                "{engine:?} {leg}: {} vs {want}",
                 ts[i + 2]
             );
             let fw = leg.side() * ts[i + 2];
             assert!(
                 (ts[i + 1] - fw).abs() < 0.02 * fw.abs(),
-                "{leg} femur: {} vs {fw}",
+                "{engine:?} {leg} femur: {} vs {fw}",
                 ts[i + 1]
             );
         }
@@ -85,13 +92,20 @@ fn static_knee_load() -> Result<()> {
 }
 
 /// The time (s) for servo `idx` of FL to get within 1.2° (2%) of a step from the FL (femur, knee)
-/// pose `from` to `to` (the world first settles at `from` for 0.3 s), and the largest |torque|.
-fn move_time(model: &RobotModel, from: [f64; 2], to: [f64; 2], idx: usize) -> Result<(f64, f64)> {
-    let mut p = air(model);
+/// pose `from` to `to` (the world on `engine` first settles at `from` for 0.3 s), and the
+/// largest |torque|.
+fn move_time(
+    model: &RobotModel,
+    engine: EngineKind,
+    from: [f64; 2],
+    to: [f64; 2],
+    idx: usize,
+) -> Result<(f64, f64)> {
+    let mut p = air(model, engine);
     p.gravity = [0.0; 3];
     p.servo.latency_steps = 0;
     p.control_dt = p.dt;
-    let mut w = RobotWorld::new(model, p)?;
+    let mut w = World::new(model, p)?;
     let mut q = w.joint_positions();
     let i = 3 * Leg::FL.index();
     q[i + 1] = from[0];
@@ -123,44 +137,47 @@ fn move_time(model: &RobotModel, from: [f64; 2], to: [f64; 2], idx: usize) -> Re
         }
     }
     println!(
-        "servo {idx}: {:.2}° → {:.2}° in {t_reach:.4} s",
+        "{engine:?} servo {idx}: {:.2}° → {:.2}° in {t_reach:.4} s",
         start.to_degrees(),
         goal.to_degrees()
     );
     Ok((t_reach, max_tau))
 }
 
-/// (c) A 60° no-load move takes the spec's 0.13 s ± 20%, and (d) the torque stays in its limit.
+/// (c) A 60° no-load move takes the spec's 0.13 s ± 20%, and (d) the torque stays in its limit,
+/// on both engines.
 #[test]
 fn sixty_degree_move_time() -> Result<()> {
     let model = RobotModel::default();
     let third = std::f64::consts::PI / 3.0;
     let spec = third / model.config.servo.no_load_speed;
     let (f45, k90) = (std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_2);
-    // The femur servo: femur +45° → −15°, knee held at 90° (the tibia servo follows by −60°).
-    let (t_femur, tau1) = move_time(&model, [f45, k90], [f45 - third, k90], 1)?;
-    // The tibia servo alone: 60° of servo travel centred in its range, femur at 45°.
-    let m = RobotWorld::new(&model, air(&model))?;
-    let sb = m.sixbar();
-    let [lo, hi] = sb.servo_range(f45)?;
-    let mid = 0.5 * (lo + hi);
-    let (ka, kb) = (
-        sb.knee_from_servo(f45, mid - third / 2.0)?,
-        sb.knee_from_servo(f45, mid + third / 2.0)?,
-    );
-    let (t_tibia, tau2) = move_time(&model, [f45, ka], [f45, kb], 2)?;
-    println!(
-        "spec {spec:.4} s; femur servo {t_femur:.4} s, tibia servo {t_tibia:.4} s; max torque {:.4}",
-        tau1.max(tau2)
-    );
-    for t in [t_femur, t_tibia] {
-        assert!(
-            (t - spec).abs() < 0.2 * spec,
-            "move took {t} s, spec {spec} s"
+    let sb = SixBar::new(model.config.sixbar_geometry())?;
+    for engine in ENGINES {
+        // The femur servo: femur +45° → −15°, knee held at 90° (the tibia servo follows by −60°).
+        let (t_femur, tau1) = move_time(&model, engine, [f45, k90], [f45 - third, k90], 1)?;
+        // The tibia servo alone: 60° of servo travel centred in its range, femur at 45°.
+        let [lo, hi] = sb.servo_range(f45)?;
+        let mid = 0.5 * (lo + hi);
+        let (ka, kb) = (
+            sb.knee_from_servo(f45, mid - third / 2.0)?,
+            sb.knee_from_servo(f45, mid + third / 2.0)?,
         );
+        let (t_tibia, tau2) = move_time(&model, engine, [f45, ka], [f45, kb], 2)?;
+        println!(
+            "{engine:?}: spec {spec:.4} s; femur servo {t_femur:.4} s, tibia servo {t_tibia:.4} s; \
+             max torque {:.4}",
+            tau1.max(tau2)
+        );
+        for t in [t_femur, t_tibia] {
+            assert!(
+                (t - spec).abs() < 0.2 * spec,
+                "{engine:?}: move took {t} s, spec {spec} s"
+            );
+        }
+        let stall = model.config.servo.stall_torque;
+        assert!(tau1.max(tau2) <= stall + 1e-12, "{engine:?}");
     }
-    let stall = model.config.servo.stall_torque;
-    assert!(tau1.max(tau2) <= stall + 1e-12);
     Ok(())
 }
 

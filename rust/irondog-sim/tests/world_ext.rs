@@ -4,11 +4,12 @@
 use std::sync::Arc;
 
 use irondog_core::RobotModel;
+use irondog_core::config::EngineKind;
 use irondog_core::gait::{Command, Gait, Pattern};
 use irondog_sim::Ground;
 use irondog_sim::task::baseline_targets;
 use irondog_sim::terrain::{Heightfield, slope_height};
-use irondog_sim::{Result, RobotWorld, WorldParams};
+use irondog_sim::{Physics, Result, RobotWorld, World, WorldParams};
 
 fn settle(w: &mut RobotWorld, steps: usize) -> Result<()> {
     let t = w.servo_angles();
@@ -129,27 +130,35 @@ fn payload_and_mass_scales_change_the_total_mass() -> Result<()> {
     Ok(())
 }
 
+/// On both engines (the trunk fixed in the air).
 #[test]
 fn servo_strength_scales_the_torque_limit() -> Result<()> {
     let m = RobotModel::default();
-    let mut p = WorldParams::new(&m);
-    p.fixed_trunk = true;
-    p.clearance = 0.1;
-    p.servo_strength[0] = 0.5;
-    let stall = p.servo.stall_torque;
-    let mut w = RobotWorld::new(&m, p)?;
-    let mut t = w.servo_angles();
-    t[0] += 0.5;
-    t[3] += 0.5;
-    // Latency 1: the second command puts the targets in effect.
-    w.command_servos(&t)?;
-    w.step_physics()?;
-    w.command_servos(&t)?;
-    w.step_physics()?;
-    let tau = w.servo_torques();
-    assert!(tau[0].abs() <= 0.5 * stall + 1e-9, "{}", tau[0]);
-    assert!(tau[0].abs() > 0.3 * stall, "{}", tau[0]);
-    assert!(tau[3].abs() > 0.9 * stall, "the unscaled servo: {}", tau[3]);
+    for engine in [EngineKind::Rapier, EngineKind::Tree] {
+        let mut p = WorldParams::new(&m);
+        p.engine = engine;
+        p.fixed_trunk = true;
+        p.clearance = 0.1;
+        p.servo_strength[0] = 0.5;
+        let stall = p.servo.stall_torque;
+        let mut w = World::new(&m, p)?;
+        let mut t = w.servo_angles();
+        t[0] += 0.5;
+        t[3] += 0.5;
+        // Latency 1: the second command puts the targets in effect.
+        w.command_servos(&t)?;
+        w.step_physics()?;
+        w.command_servos(&t)?;
+        w.step_physics()?;
+        let tau = w.servo_torques();
+        assert!(tau[0].abs() <= 0.5 * stall + 1e-9, "{engine:?}: {}", tau[0]);
+        assert!(tau[0].abs() > 0.3 * stall, "{engine:?}: {}", tau[0]);
+        assert!(
+            tau[3].abs() > 0.9 * stall,
+            "{engine:?}: the unscaled servo: {}",
+            tau[3]
+        );
+    }
     Ok(())
 }
 

@@ -14,6 +14,16 @@
 //!    (the world-frame velocity, as MuJoCo's free joint), the orientation by the exponential map
 //!    of the body-frame rotation dt·ω⁺ (R⁺ = R·exp(dt·[ω⁺]×), as MuJoCo's and Pinocchio's
 //!    `integrate`), the joints by dt·q̇⁺. The quaternion is renormalised.
+//!
+//! # A fixed trunk ([`TreeStepper::set_fixed_trunk`])
+//! The joint-space dynamics are then the 12×12 joint block of M and the joint rows of the bias
+//! (RNEA with the trunk at rest at its pose). In step 2, after the servos' implicit terms,
+//! the trunk's 6×6 block of M is replaced by [`FIXED_TRUNK_INERTIA`]·I with no coupling to the
+//! joints and its rows of τ − C·v − g by 0: M⁻¹ is block-diagonal with the joint block's exact
+//! inverse, the trunk's free velocity is 0, and the contact solve sees the trunk as a body of
+//! inertia 10¹² (its share of J·M⁻¹·Jᵀ ≈ 10⁻¹², about 10⁻¹³ of a foot's). After the solve the
+//! trunk's velocity is set to 0 and its pose kept, bit for bit. A fixed trunk's box takes no
+//! load: a step in which the ground pushes on it fails with an error, the state unchanged.
 
 use super::armature::ArmatureTerms;
 use super::contact::{ContactParams, ContactSolver, Contacts};
@@ -21,7 +31,7 @@ use super::crba::mass_matrix;
 use super::ground::TreeGround;
 use super::kinematics::{Kinematics, trunk_rotation};
 use super::ltdl::Ltdl;
-use super::model::{BASE_DOFS, GenVec, NJ, NQ, NV, TreeModel};
+use super::model::{BASE_DOFS, GenMat, GenVec, NJ, NQ, NV, TreeModel};
 use super::rnea::bias_forces;
 use super::servo_implicit::TreeServos;
 use super::spatial::Vec3;
@@ -62,6 +72,11 @@ pub fn integrate(q: &[f64; NQ], v: &GenVec, dt: f64) -> [f64; NQ] {
     out
 }
 
+/// The diagonal (kg on the linear DoFs, kg·m² on the angular ones) that stands in for the
+/// trunk's 6×6 block of M while the trunk is fixed (see the module doc): 10¹² times the trunk's
+/// mass.
+pub const FIXED_TRUNK_INERTIA: f64 = 1.0e12;
+
 /// The tree with its state, ground and contact solver, stepped at a fixed dt.
 #[derive(Debug, Clone)]
 pub struct TreeStepper {
@@ -73,6 +88,21 @@ pub struct TreeStepper {
     contacts: ContactSolver,
     /// Steps solved and servo re-solves since the stepper was built.
     solves: [u64; 2],
+    /// Whether the trunk is fixed at its pose ([`TreeStepper::set_fixed_trunk`]).
+    fixed_trunk: bool,
+}
+
+/// Fix the trunk in the step's system: its 6×6 block of `h` becomes [`FIXED_TRUNK_INERTIA`]·I
+/// with no coupling to the joints, its rows of `rhs` zero.
+fn fix_trunk_block(h: &mut GenMat, rhs: &mut GenVec) {
+    for i in 0..BASE_DOFS {
+        for j in 0..NV {
+            h[i][j] = 0.0;
+            h[j][i] = 0.0;
+        }
+        h[i][i] = FIXED_TRUNK_INERTIA;
+        rhs[i] = 0.0;
+    }
 }
 
 impl TreeStepper {
@@ -100,13 +130,16 @@ impl TreeStepper {
             time: 0.0,
             contacts: ContactSolver::new(ground, params)?,
             solves: [0; 2],
+            fixed_trunk: false,
         };
         s.set_state(q, &[0.0; NV])?;
         Ok(s)
     }
 
     /// Set the state (the quaternion is normalised) and forget the contacts' warm start. An
-    /// error, with the state unchanged, if a value is not finite or the quaternion is zero.
+    /// error, with the state unchanged, if a value is not finite, the quaternion is zero, or
+    /// the trunk is fixed and its velocity `v[0..6]` not zero (a fixed trunk stays where `q`
+    /// puts it).
     pub fn set_state(&mut self, q: &[f64; NQ], v: &GenVec) -> Result<()> {
         let bad = |name: &str, message: String| {
             Err(Error::InvalidParameter {
@@ -124,6 +157,17 @@ impl TreeStepper {
             return bad(
                 "v",
                 format!("expected finite values, got v[{i}] = {}", v[i]),
+            );
+        }
+        if self.fixed_trunk
+            && let Some(i) = v[..BASE_DOFS].iter().position(|x| *x != 0.0)
+        {
+            return bad(
+                "v",
+                format!(
+                    "expected a zero trunk velocity v[0..6] with the trunk fixed, got v[{i}] = {}",
+                    v[i]
+                ),
             );
         }
         let n = q[3..7].iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -149,6 +193,21 @@ impl TreeStepper {
         for (v, d) in self.v.iter_mut().zip(dv) {
             *v += d;
         }
+    }
+
+    /// Fix the trunk at its current pose (`true`: its velocity is set to zero, and every step
+    /// keeps the pose and the zero velocity, the legs moving on it; see the module doc) or
+    /// free it again (`false`).
+    pub fn set_fixed_trunk(&mut self, fixed: bool) {
+        self.fixed_trunk = fixed;
+        if fixed {
+            self.v[..BASE_DOFS].fill(0.0);
+        }
+    }
+
+    /// Whether the trunk is fixed ([`TreeStepper::set_fixed_trunk`]).
+    pub fn fixed_trunk(&self) -> bool {
+        self.fixed_trunk
     }
 
     /// The tree.
@@ -216,9 +275,10 @@ impl TreeStepper {
     }
 
     /// One step under the generalized force `tau` (trunk force and moment in trunk
-    /// coordinates, then the joint torques), held over the step. An `Unstable` error, with the
-    /// state unchanged, if the mass matrix is not positive definite or the new state is not
-    /// finite.
+    /// coordinates, then the joint torques; with the trunk fixed its rows act on nothing), held
+    /// over the step. An `Unstable` error, with the state unchanged, if the mass matrix is not
+    /// positive definite or the new state is not finite; an `InvalidParameter` error naming
+    /// `fixed_trunk`, the state unchanged, if the ground pushes on a fixed trunk's box.
     pub fn step(&mut self, tau: &GenVec) -> Result<Contacts> {
         self.advance(tau, None)
     }
@@ -255,12 +315,18 @@ impl TreeStepper {
             if let Some(s) = servos.as_mut() {
                 s.load(m, &self.q, &self.v, &arm, self.dt, &mut h, &mut rhs)?;
             }
+            if self.fixed_trunk {
+                fix_trunk_block(&mut h, &mut rhs);
+            }
             let factors = Ltdl::factor(&h, &m.dof_parent)?;
             let acc = factors.solve(&rhs);
             let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
             let contacts = self
                 .contacts
                 .solve(m, &joints, &kin, &factors, self.dt, &mut v);
+            if self.fixed_trunk {
+                v[..BASE_DOFS].fill(0.0);
+            }
             let resolve = match servos.as_mut() {
                 Some(s) if pass < NJ => s.force_saturated(&v) > 0,
                 _ => false,
@@ -271,7 +337,21 @@ impl TreeStepper {
             self.contacts.restore(last);
             pass += 1;
         };
-        let q = integrate(&self.q, &v, self.dt);
+        if self.fixed_trunk && contacts.link_impulse[0] != 0.0 {
+            self.contacts.restore(last);
+            return Err(Error::InvalidParameter {
+                name: "fixed_trunk".to_string(),
+                message: format!(
+                    "the ground pushes on the fixed trunk's box at t = {} s (normal impulse {} \
+                     N·s); a fixed trunk must stay clear of the ground",
+                    self.time, contacts.link_impulse[0]
+                ),
+            });
+        }
+        let mut q = integrate(&self.q, &v, self.dt);
+        if self.fixed_trunk {
+            q[..7].copy_from_slice(&self.q[..7]);
+        }
         if q.iter().chain(&v).any(|x| !x.is_finite()) {
             self.contacts.restore(last);
             return Err(Error::Unstable {

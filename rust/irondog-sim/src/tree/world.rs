@@ -11,6 +11,9 @@
 //! - Velocities are world-frame: the trunk's linear velocity is that of its centre of mass.
 //! - A foot touches the ground when its sphere's gap at the start of the last step is at most
 //!   [`CONTACT_TOLERANCE`].
+//! - A fixed trunk ([`WorldParams::fixed_trunk`]) stays at its spawn pose with zero velocity
+//!   ([`TreeStepper::set_fixed_trunk`]); the legs move on it and the feet and leg links meet
+//!   the ground, and pushes do nothing (the rapier world's fixed body ignores them).
 
 use irondog_core::robot::RobotModel;
 use nalgebra::{Rotation3, UnitQuaternion};
@@ -49,16 +52,6 @@ pub struct TreeWorld {
     steps: u64,
 }
 
-fn unsupported(what: &str) -> Error {
-    Error::InvalidParameter {
-        name: "engine".to_string(),
-        message: format!(
-            "the tree engine has no {what} yet (docs/tree_engine.md); use the rapier engine \
-             (physics.engine = \"rapier\")"
-        ),
-    }
-}
-
 /// The quaternion (w, x, y, z) of a rotation by `angle` about y.
 fn about_y(angle: f64) -> [f64; 4] {
     let (s, c) = (0.5 * angle).sin_cos();
@@ -67,13 +60,10 @@ fn about_y(angle: f64) -> [f64; 4] {
 
 impl TreeWorld {
     /// Build the world in the standing pose with the lowest foot `params.clearance` above the
-    /// ground. An error names a bad parameter, or a ground or option this engine lacks.
+    /// ground (with `params.fixed_trunk`, the trunk fixed there). An error names a bad parameter.
     pub fn new(model: &RobotModel, params: WorldParams) -> Result<TreeWorld> {
         params.validate()?;
         let substeps = params.substeps()?;
-        if params.fixed_trunk {
-            return Err(unsupported("fixed trunk"));
-        }
         let ground = TreeGround::from_ground(&params.ground)?;
         let tree = TreeModel::new(model, &TreeParams::from_world(&params))?;
         // The layout both engines build from: the standing pose with the joint offsets, and the
@@ -91,7 +81,8 @@ impl TreeWorld {
         let mut contact = ContactParams::new(model);
         contact.friction = params.friction;
         contact.foot_anchor = params.foot_anchor;
-        let stepper = TreeStepper::new(tree, ground, contact, params.dt, &q)?;
+        let mut stepper = TreeStepper::new(tree, ground, contact, params.dt, &q)?;
+        stepper.set_fixed_trunk(params.fixed_trunk);
         let start = servo_state(stepper.model(), &q, &[0.0; NV], None)?;
         let servos = TreeServos::new(params.servo.clone(), params.tree_pd, &start.angle)?
             .with_strength(&params.servo_strength)?;
@@ -225,6 +216,9 @@ impl Physics for TreeWorld {
     }
 
     fn add_trunk_velocity(&mut self, dv: [f64; 3]) {
+        if self.stepper.fixed_trunk() {
+            return;
+        }
         let d = trunk_rotation(self.stepper.q()).transpose() * Vec3::new(dv[0], dv[1], dv[2]);
         let mut add = [0.0; NV];
         add[..3].copy_from_slice(d.as_slice());
