@@ -3,10 +3,10 @@
 //! kinematics, RNEA, CRBA, the sparse LᵀDL factorisation and ABA, with the servo armature; a
 //! semi-implicit Euler stepper with the contacts of the feet and the link boxes on every ground
 //! of the rapier world (planes, the tilting platform, the heightfield), the joint limits, and the
-//! servos (their PD explicit or implicit).
+//! servos (their PD explicit or implicit), the contact solve's exact finish, and `TreeWorld`, the
+//! engine behind `Env` (`crate::physics::World::Tree`).
 //!
-//! It has no world yet; `docs/tree_engine.md` says what is built, tested and
-//! measured, and what remains.
+//! `docs/tree_engine.md` says what is built, tested and measured, and what remains.
 #![allow(
     clippy::needless_range_loop,
     reason = "the algorithms index bodies, joints and DoFs as Featherstone writes them"

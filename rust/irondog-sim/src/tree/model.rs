@@ -158,7 +158,7 @@ const KNEE_MAPS: usize = 8;
 
 /// The knee map of `sixbar`, built once per geometry and shared: an env rebuilds its model at
 /// every reset, and a map costs ~700 six-bar evaluations and ~6–12 kB. The last
-/// [`KNEE_MAPS`] geometries are kept; a map is a pure function of its six-bar, so a shared one
+/// `KNEE_MAPS` geometries are kept; a map is a pure function of its six-bar, so a shared one
 /// is bit-identical to a fresh one.
 pub fn shared_knee_map(sixbar: &SixBar) -> Result<Arc<KneeMap>> {
     static MAPS: Mutex<Vec<(SixBar, Arc<KneeMap>)>> = Mutex::new(Vec::new());

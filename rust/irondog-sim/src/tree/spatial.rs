@@ -251,7 +251,7 @@ impl Transform {
         }
     }
 
-    /// The 6×6 motion-transform matrix [[E, 0], [−E·[r]×, E]].
+    /// The 6×6 motion-transform matrix \[\[E, 0\], \[−E·\[r\]×, E\]\].
     pub fn to_matrix(&self) -> Matrix6<f64> {
         let mut x = Matrix6::zeros();
         let lower = -self.rot * skew(&self.trans);
@@ -276,7 +276,7 @@ pub struct RigidInertia {
 
 impl RigidInertia {
     /// From the mass, the centre of mass `com` and the rotational inertia `i_com` about it:
-    /// I_O = I_c − m·[c]×[c]× (parallel axes).
+    /// I_O = I_c − m·\[c\]×\[c\]× (parallel axes).
     pub fn from_com(mass: f64, com: &Vec3, i_com: &Mat3) -> RigidInertia {
         let c = skew(com);
         RigidInertia {
