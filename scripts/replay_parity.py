@@ -57,17 +57,19 @@ BAR_HEIGHT = 1e-3
 
 
 def irondog_rows(
-    engine: str, dt: float, latency: int, seeds: int
+    engine: str, dt: float, latency: int, seeds: int, vx: float = mjr.TROT_VX
 ) -> tuple[dict[str, npt.NDArray[np.float64]], float]:
-    """irondog's replays on ``engine`` at ``dt``: per replay (one without noise if ``seeds`` is 0,
-    else ``seeds`` seeded ones) ``distance_m``, ``roll_range_rad``, ``pitch_range_rad`` and
-    ``fell``; and the standing height (m), the trunk z after 2 s holding the pose."""
+    """irondog's replays on ``engine`` at ``dt`` of the trot at ``vx`` (m/s): per replay (one
+    without noise if ``seeds`` is 0, else ``seeds`` seeded ones) ``distance_m``,
+    ``roll_range_rad``, ``pitch_range_rad`` and ``fell``; and the standing height (m), the trunk
+    z after 2 s holding the pose."""
     n_stand = round(mjr.STAND_SECONDS / mjr.CONTROL_DT)
     n_trot = round(mjr.TROT_SECONDS / mjr.CONTROL_DT)
     config = benchmark.validation_config(max(n_stand, n_trot) * mjr.CONTROL_DT)
     config["task.randomization.latency"] = [latency, latency]
     config["physics.engine"] = engine
     config["task.physics_dt"] = dt
+    config["task.commands.vx"] = [vx, vx]
     robot = irondog.make_robot(config)
     n = max(seeds, 1)
     noise = JOINT_NOISE if seeds else 0.0
@@ -108,12 +110,13 @@ def mujoco_rows(
     seeds: int,
     sixbar: str = "standing",
     derating: bool = False,
+    vx: float = mjr.TROT_VX,
     **model_kw: Any,
 ) -> tuple[dict[str, npt.NDArray[np.float64]], float]:
-    """MuJoCo's replays at ``dt``, as :func:`irondog_rows`: the servos as
+    """MuJoCo's replays at ``dt``, as :func:`irondog_rows` (``vx``): the servos as
     ``mujoco_reference.Servos`` (``sixbar``, ``derating``), ``model_kw`` to ``build_model``."""
     servo_kw: dict[str, Any] = {"sixbar": sixbar, "derating": derating}
-    base = mjr.validate_control_rate(dt, latency=latency, **servo_kw, **model_kw)
+    base = mjr.validate_control_rate(dt, vx=vx, latency=latency, **servo_kw, **model_kw)
     if not seeds:
         rows = {
             "distance_m": np.array([base["trot_distance_m"]]),
@@ -123,7 +126,7 @@ def mujoco_rows(
         }
         return rows, float(base["stand_height_m"])
     runs = mjr.seeded_replays(
-        dt, range(seeds), JOINT_NOISE, latency=latency, **servo_kw, **model_kw
+        dt, range(seeds), JOINT_NOISE, vx=vx, latency=latency, **servo_kw, **model_kw
     )
     seeded = {
         key: np.array([float(r[key]) for r in runs])
@@ -239,6 +242,12 @@ def main(argv: list[str] | None = None) -> int:
         help=f"servo latency (control steps) on both sides (default {mjr.SERVO_LATENCY})",
     )
     parser.add_argument(
+        "--vx",
+        type=float,
+        default=mjr.TROT_VX,
+        help=f"the trot's forward command (m/s; default {mjr.TROT_VX}, issue 12's replay)",
+    )
+    parser.add_argument(
         "--cone", choices=tuple(mjr.CONES), default="elliptic", help="MuJoCo's friction cone"
     )
     parser.add_argument(
@@ -302,6 +311,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--latency: expected an int in [0, 10] (control steps), got {args.latency}")
     if args.noslip_iterations < 0:
         parser.error(f"--noslip-iterations: expected an int >= 0, got {args.noslip_iterations}")
+    if not (math.isfinite(args.vx) and 0.0 <= args.vx <= 1.0):
+        parser.error(f"--vx: expected a number in [0, 1] (m/s), got {args.vx}")
     if not (math.isfinite(args.impratio) and args.impratio > 0.0):
         parser.error(f"--impratio: expected a finite number > 0, got {args.impratio}")
     if args.solimp is not None and not (
@@ -321,7 +332,8 @@ def main(argv: list[str] | None = None) -> int:
     seeded = args.seeds > 0
     what = f"{args.seeds} seeded replays, mean ± std" if seeded else "one replay from the spawn"
     print(
-        f"5 s trot replay, {what}; latency {args.latency}; MuJoCo {mujoco.__version__} "
+        f"5 s trot replay at vx = {args.vx:g} m/s, {what}; latency {args.latency}; "
+        f"MuJoCo {mujoco.__version__} "
         f"({args.integrator}, {args.cone} cone, noslip {args.noslip_iterations}, "
         f"impratio {args.impratio:g}, solref {_solref_text(args.solref)}, "
         f"solimp {'default' if args.solimp is None else args.solimp}, condim {args.condim}; "
@@ -336,9 +348,9 @@ def main(argv: list[str] | None = None) -> int:
     deg = 180.0 / math.pi
     for dt in args.dts:
         dt_kw = {**model_kw, "solref": solref_at(args.solref, dt)}
-        ref = summary(*mujoco_rows(dt, args.latency, args.seeds, **servo_kw, **dt_kw))
+        ref = summary(*mujoco_rows(dt, args.latency, args.seeds, vx=args.vx, **servo_kw, **dt_kw))
         rows = [("mujoco", ref)] + [
-            (e, summary(*irondog_rows(e, dt, args.latency, args.seeds))) for e in engines
+            (e, summary(*irondog_rows(e, dt, args.latency, args.seeds, args.vx))) for e in engines
         ]
         for name, row in rows:
             ok = bars(row, ref) if name != "mujoco" else None
@@ -364,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
         print("|---|---|---|---|")
         for dt in args.dts:
             dt_kw = {**model_kw, "solref": solref_at(args.solref, dt)}
-            c = mjr.stance_contacts(dt, latency=args.latency, **servo_kw, **dt_kw)
+            c = mjr.stance_contacts(dt, latency=args.latency, vx=args.vx, **servo_kw, **dt_kw)
             print(
                 f"| {dt * 1e3:g} | {c['dropouts_per_s']:.1f} "
                 f"| {c['stance_slip_x_per_s'] * 1e3:+.1f} "
@@ -375,6 +387,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json is not None:
         out = {
             "seeds": args.seeds,
+            "vx": args.vx,
             "latency": args.latency,
             **model_kw,
             "solref": None if args.solref is None else _solref_text(args.solref),

@@ -36,6 +36,7 @@ def test_bad_arguments_are_refused() -> None:
         ["--solimp", "0.99,0.9,0.001"],
         ["--impratio", "0"],
         ["--condim", "2"],
+        ["--vx", "-0.1"],
         ["--sixbar", "linear"],
     ):
         with pytest.raises(SystemExit) as e:
@@ -55,6 +56,16 @@ def test_contacts_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert replay_parity.main([*argv, "--contacts"]) == 0
     out = capsys.readouterr().out
     assert "| mujoco | 5 |" in out and "dropouts (1/s)" in out and "six-bar standing" in out
+    assert "vx = 0.1 m/s" in out
+
+
+def test_the_command_reaches_both_sides() -> None:
+    slow, _ = replay_parity.mujoco_rows(0.005, 1, 0)
+    fast, _ = replay_parity.mujoco_rows(0.005, 1, 0, vx=0.2)
+    assert fast["distance_m"][0] > slow["distance_m"][0] + 0.1
+    slow, _ = replay_parity.irondog_rows("tree", 0.005, 1, 0)
+    fast, _ = replay_parity.irondog_rows("tree", 0.005, 1, 0, vx=0.2)
+    assert fast["distance_m"][0] > slow["distance_m"][0] + 0.1
 
 
 def test_bars() -> None:

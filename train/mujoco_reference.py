@@ -40,9 +40,9 @@ docs/architecture.md ("Performance targets"):
   would only be stable up to dt ≈ 2·J/kd ≈ 8 ms; implicitfast removes that limit at no cost (no
   RNE derivatives). ``"discrete"`` (MuJoCo >= 3.13) solves the contacts in the metric
   M + dt·kd·aaᵀ + dt²·kp·aaᵀ, the tree engine's implicit PD, but its soft contact rows then
-  damp more as dt grows: at 5 ms the trot replay walks 22% less than at 0.5 ms and the stand
-  is 0.5 mm higher, where implicitfast stands at the same height at every dt and walks within
-  5% of its 0.5 ms figure at 5 ms (docs/mujoco_parity.md). So implicitfast stays the default.
+  damp more as dt grows: at 5 ms the trot replay walks 21% less than at 0.5 ms and the stand
+  is 0.47 mm higher, where implicitfast stands at the same height at every dt and walks 5%
+  less at 5 ms than at 0.5 ms (docs/mujoco_parity.md). So implicitfast stays the default.
 * **Contacts.** Only robot geoms against the floor, with irondog's collision shapes (both
   engines, ``LinkBox::of_model`` in ``rust/irondog-sim/src/tree/contact.rs``): the trunk box,
   the femur bars, the tibia bars and the foot spheres (r = ``legs.foot_radius``). The URDF's
@@ -806,6 +806,7 @@ def seeded_replays(
 def stance_contacts(
     dt: float,
     seconds: float = TROT_SECONDS,
+    vx: float = TROT_VX,
     latency: int = SERVO_LATENCY,
     sixbar: str = "standing",
     derating: bool = False,
@@ -832,7 +833,7 @@ def stance_contacts(
             for g in range(model.ngeom)
             if model.geom_bodyid[g] == body and model.geom_type[g] == mujoco.mjtGeom.mjGEOM_SPHERE
         ]
-    rows = delayed(trot_targets(seconds, CONTROL_DT), latency, standing_pose())
+    rows = delayed(trot_targets(seconds, CONTROL_DT, vx), latency, standing_pose())
     jac = np.zeros((3, model.nv))
     touch: list[list[bool]] = []
     step_x: list[list[float]] = []
