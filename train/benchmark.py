@@ -29,7 +29,7 @@ What is measured, all in one run:
      loop without a fall (trunk below 0.10 m or |roll| or |pitch| above 60°);
   3. *converged* (issue 12, :func:`converged`): the seeded mean 5 s distance is within
      ``--convergence-tol`` (5%) of the engine's own value at the ladder's first rung (1 ms), with
-     no fall. irondog: ``--convergence-episodes`` (8) env episodes of ``BatchSim`` (the default
+     no fall. irondog: ``--convergence-episodes`` (32) env episodes of ``BatchSim`` (the default
      config and command, ``residual_foot`` zero action = the baseline trot with its heading
      hold, joint noise 0.02 rad), env i seeded ``seed + i`` (the computation of the Rust test
      ``tree_env::the_seeded_mean_distance_converges_in_dt``). MuJoCo has no env, so its
@@ -186,8 +186,10 @@ class Args:
     the control step; the first rung is the convergence reference."""
     settle_s: tuple[float, ...] = (0.0, 0.5)
     """Landing time(s) before the 2 s stand is measured (s): 0 measures from the spawn."""
-    convergence_episodes: int = 8
-    """Seeded episodes (MuJoCo: replays) whose mean distance the convergence test compares."""
+    convergence_episodes: int = 32
+    """Seeded episodes (MuJoCo: replays) whose mean distance the convergence test compares. 32,
+    as the Rust test ``tree_env::the_seeded_mean_distance_converges_in_dt``: with 8 the mean
+    scatters by ±5% between neighbouring rungs, as much as the tolerance."""
     convergence_seconds: float = 5.0
     """Length of each of those episodes (s)."""
     convergence_tol: float = 0.05
