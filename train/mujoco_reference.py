@@ -45,38 +45,36 @@ docs/architecture.md ("Performance targets"):
   less at 5 ms than at 0.5 ms (docs/mujoco_parity.md). So implicitfast stays the default.
 * **Contacts.** Only robot geoms against the floor, with irondog's collision shapes (both
   engines, ``LinkBox::of_model`` in ``rust/irondog-sim/src/tree/contact.rs``): the trunk box,
-  the femur bars, the tibia bars and the foot spheres (r = ``legs.foot_radius``). The URDF's
-  tibia box runs to the foot centre, so its end corners, 13.5 mm from it, stick out past the
-  10 mm sphere and touched the floor first (the back legs stood on them); here it is irondog's
-  bar, ``TIBIA_BAR_LENGTH`` from the knee, one foot diameter short. The coxae do not collide
-  (so ``discardvisual`` drops them; the URDF's explicit inertials keep the mass), and no robot
-  geom collides with another (``contype = 1, conaffinity = 0`` on the collision geoms of the
-  robot, ``contype = 0, conaffinity = 1`` on the floor). Friction ``friction`` on both sides
-  (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``), condim 3: a
-  point contact with tangential friction only, as irondog's (MuJoCo's torsional and rolling
-  coefficients act only with condim 4 and 6). The friction cone is ``elliptic`` (``cone``):
-  irondog's engines bound the tangential force by a Coulomb disc, which MuJoCo's default
-  pyramid approximates by four edges. solref (0.02, 1), solimp (0.9, 0.95, 0.001, 0.5, 2),
-  impratio 1 and no noslip stay MuJoCo's defaults: irondog's contacts are hard, but MuJoCo's
-  hard limit (solref 2·dt, solimp near 1) is not that robot. MuJoCo makes a contact only for a
-  penetrating pair, so a stance foot pushed back to zero depth leaves the solve, and the next
-  step's servo torque drives it into the floor and back along it (10–20 dropouts per foot per
-  second; irondog's speculative contact keeps the foot in the solve from 5 mm off): the trot
-  then walks backward, which neither irondog engine does (docs/mujoco_parity.md).
-
-The validation test (the same as irondog's): stand 2 s holding the Table 5 pose (trunk height
-within 5 mm of its start and every foot slipping less than 2 mm horizontally), after a landing
-(``--settle-s``, 0.5 s as irondog's standing test; 0 measures from the spawn), then an open-loop
-replay of 5 s of the baseline trot's joint targets from the spawn without a fall (trunk height
-< 0.10 m or |roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz control rate,
-physics at dt. :func:`validate_control_rate` is the variant that ``train/benchmark.py`` runs in
-both engines: checks after every control step (what irondog's batch can observe);
-:func:`seeded_replays` is the MuJoCo side of its seeded-mean convergence test and of
-``scripts/replay_parity.py``. Measured figures: docs/performance.md ("Against MuJoCo") and
-docs/mujoco_parity.md. Run ``python train/mujoco_reference.py --help``.
-
-What still differs from irondog's robot, as far as MuJoCo goes:
-
+  the femur bars, the tibia bars and the foot spheres (r = ``legs.foot_radius``). The tibia box
+  is irondog's bar, ``TIBIA_BAR_LENGTH`` from the knee, one foot diameter short of the foot
+  centre (the URDF exports it so since the study in docs/mujoco_parity.md; a full-length box's
+  end corners, 13.5 mm from the centre, stick out past the 10 mm sphere and touched the floor
+  first: the back legs stood on them). The model sets it whatever the URDF says. The coxae do
+  not collide (so ``discardvisual`` drops them; the URDF's explicit inertials keep the mass),
+  and no robot geom collides with another (``contype = 1, conaffinity = 0`` on the collision
+  geoms of the robot, ``contype = 0, conaffinity = 1`` on the floor). Friction ``friction`` on
+  both sides (MuJoCo takes the maximum, so the pair's friction is exactly ``friction``), condim
+  3: a point contact with tangential friction only, as irondog's (MuJoCo's torsional and
+  rolling coefficients act only with condim 4 and 6). The friction cone is ``elliptic``
+  (``cone``): irondog's engines bound the tangential force by a Coulomb disc, which MuJoCo's
+  default pyramid approximates by four edges. solref (0.02, 1), solimp (0.9, 0.95, 0.001, 0.5,
+  2), impratio 1 and no noslip stay MuJoCo's defaults: irondog's contacts are hard, but
+  MuJoCo's hard limit (solref 2·dt, solimp near 1) is not that robot. MuJoCo makes a contact
+  only for a penetrating pair, so a stance foot pushed back to zero depth leaves the solve, and
+  the next step's servo torque drives it into the floor and back along it (10–20 dropouts per
+  foot per second; irondog's speculative contact keeps the foot in the solve from 5 mm off):
+  the trot then walks backward, which neither irondog engine does (docs/mujoco_parity.md).  The
+  validation test (the same as irondog's): stand 2 s holding the Table 5 pose (trunk height
+  within 5 mm of its start and every foot slipping less than 2 mm horizontally), after a
+  landing (``--settle-s``, 0.5 s as irondog's standing test; 0 measures from the spawn), then
+  an open-loop replay of 5 s of the baseline trot's joint targets from the spawn without a fall
+  (trunk height < 0.10 m or |roll| or |pitch| > 60°). Targets are sample-and-hold at the 50 Hz
+  control rate, physics at dt. :func:`validate_control_rate` is the variant that
+  ``train/benchmark.py`` runs in both engines: checks after every control step (what irondog's
+  batch can observe); :func:`seeded_replays` is the MuJoCo side of its seeded-mean convergence
+  test and of ``scripts/replay_parity.py``. Measured figures: docs/performance.md ("Against
+  MuJoCo") and docs/mujoco_parity.md. Run ``python train/mujoco_reference.py --help``.  What
+  still differs from irondog's robot, as far as MuJoCo goes:
 * **Torque–speed derating.** irondog's bounds fall linearly to zero drive torque at the no-load
   speed (8.06 rad/s, :func:`torque_bounds`); a MuJoCo ``forcerange`` is a constant, so the model
   as built (and timed) has ±τs. ``derating=True`` (:class:`Servos`) sets each step's range from
@@ -328,9 +326,9 @@ def build_model(
         link = geom.parent.name
         collides = link == "trunk" or link.endswith(("_femur", "_tibia"))
         if link.endswith("_tibia") and geom.type == mujoco.mjtGeom.mjGEOM_BOX:
-            # The URDF's tibia box runs to the foot centre, so its end corners (13.5 mm from
-            # it) stick out past the 10 mm sphere and touch the floor first; irondog's bar
-            # stops one foot diameter short (TIBIA_BAR_LENGTH).
+            # irondog's bar stops one foot diameter short of the foot centre
+            # (TIBIA_BAR_LENGTH), as the URDF now exports it; a full-length box's end corners
+            # (13.5 mm from the centre) stick out past the 10 mm sphere.
             geom.size = [geom.size[0], geom.size[1], TIBIA_BAR_LENGTH / 2.0]
             geom.pos = [0.0, 0.0, -TIBIA_BAR_LENGTH / 2.0]
         geom.contype = 1 if collides else 0

@@ -3,7 +3,8 @@
 //! Links are `trunk`, `<LEG>_coxa`, `<LEG>_femur`, `<LEG>_tibia` and a fixed, massless
 //! `<LEG>_foot` frame at the foot point (the tibia tip, centre of the tibia's foot sphere). Revolute joints are named as in `JOINT_NAMES`, with the zero and
 //! sign of [`crate::kinematics`]. The knee joint's effort and velocity limits are the servo's,
-//! carried through the six-bar at its least favourable ratio.
+//! carried through the six-bar at its least favourable ratio. The shapes are the simulators'
+//! collision shapes (the tibia bar one foot diameter short of the foot centre).
 
 use std::fmt::Write;
 
@@ -186,10 +187,14 @@ pub fn urdf(model: &RobotModel) -> Result<String> {
             [0.0, 0.0, -t.length / 2.0],
             &model.tibia_inertia(),
         );
+        // The simulators' tibia bar: it stops one foot diameter short of the foot centre, so
+        // that only the foot sphere touches the ground at the tip (a full-length box's end
+        // corners, 13.5 mm from the centre, stick out past the 10 mm sphere).
+        let bar = t.length - 2.0 * c.legs.foot_radius;
         shape(
             &mut out,
-            [0.0, 0.0, -t.length / 2.0],
-            &box_geom([t.width, t.thickness, t.length]),
+            [0.0, 0.0, -bar / 2.0],
+            &box_geom([t.width, t.thickness, bar]),
             "0.8 0.8 0.8 1",
         );
         shape(
