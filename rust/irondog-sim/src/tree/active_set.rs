@@ -268,7 +268,7 @@ fn system(
 }
 
 /// The velocity of row `r` under the impulses `x`, A·x + w.
-fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
+pub(crate) fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
     let row = &p.a[r * p.rows..(r + 1) * p.rows];
     let mut u = p.w[r];
     for (a, l) in row.iter().zip(x.iter()) {
@@ -336,9 +336,11 @@ fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>
         let three = 0b111u64 << rn;
         if g.rows >> rn & 1 == 0 {
             if !open_ok(rn) {
-                next.rows |= if p.mu > 0.0 { three } else { 1 << rn };
-                next.slide &= !(1 << i);
-                if p.mu == 0.0 {
+                // It closes sticking, or frictionless (sliding) with μ = 0.
+                if p.mu > 0.0 {
+                    next.rows |= three;
+                } else {
+                    next.rows |= 1 << rn;
                     next.slide |= 1 << i;
                 }
             }

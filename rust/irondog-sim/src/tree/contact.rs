@@ -765,14 +765,6 @@ impl ContactSolver {
                 lambda[3 * n + l] = self.warm[slot][0];
             }
         }
-        let residual = |lambda: &[f64; MAX_ROWS], r: usize| {
-            let row = &a[r * rows..(r + 1) * rows];
-            let mut s = w[r];
-            for (x, l) in row.iter().zip(lambda) {
-                s += x * l;
-            }
-            s
-        };
         let problem = Problem {
             a,
             rows,
@@ -785,6 +777,9 @@ impl ContactSolver {
         // one whose exact solve was rejected.
         let mut guess = active_set::guess(&problem, &lambda);
         let mut rejected = None;
+        // Row r's velocity (A·λ + w)_r.
+        let residual =
+            |lambda: &[f64; MAX_ROWS], r: usize| active_set::velocity(&problem, lambda, r);
         let mut sweeps = 0;
         while sweeps < params.max_iterations {
             sweeps += 1;
