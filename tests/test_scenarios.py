@@ -29,22 +29,7 @@ ENGINES = pytest.mark.parametrize("physics", ["rapier", "tree"])
 """Every scenario runs on each engine."""
 
 
-@pytest.mark.parametrize(
-    "physics",
-    [
-        "rapier",
-        pytest.param(
-            "tree",
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="issue 12, not met yet: on the tree engine the yaw cases' lightly loaded "
-                "front feet saturate the exact Coulomb disc at mu = 1 and slide (+yaw 2.05 mm, "
-                "-yaw 2.78 mm of foot travel against the 2 mm bar; 1.3 mm at mu = 3); "
-                "docs/tree_engine.md",
-            ),
-        ),
-    ],
-)
+@ENGINES
 def test_body_pose_quick_meets_the_pose_and_slip_criteria(tmp_path: Path, physics: str) -> None:
     res = run("body_pose", quick=True, plot=tmp_path / "bp.png", physics=physics)
     assert res.physics == physics

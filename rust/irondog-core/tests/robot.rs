@@ -305,3 +305,32 @@ fn servo_calibration_keys_are_in_the_config() {
         assert_eq!(field_of(e), key);
     }
 }
+
+#[test]
+fn the_tree_contact_keys_are_in_the_config_and_checked() {
+    let t = RobotConfig::iron_dog_mini().physics.tree;
+    assert_eq!(
+        (t.contact_stiffness, t.contact_damping_ratio),
+        (10000.0, 1.0)
+    );
+    let rigid = RobotConfig::with_overrides(
+        None,
+        &[(
+            "physics.tree.contact_stiffness".to_string(),
+            toml::Value::Float(f64::INFINITY),
+        )],
+    )
+    .unwrap();
+    assert_eq!(rigid.physics.tree.contact_stiffness, f64::INFINITY);
+    for (key, v) in [
+        ("physics.tree.contact_stiffness", 0.0),
+        ("physics.tree.contact_stiffness", -5.0),
+        ("physics.tree.contact_stiffness", f64::NAN),
+        ("physics.tree.contact_damping_ratio", -0.1),
+        ("physics.tree.contact_damping_ratio", f64::INFINITY),
+    ] {
+        let e = RobotConfig::with_overrides(None, &[(key.to_string(), toml::Value::Float(v))])
+            .unwrap_err();
+        assert_eq!(field_of(e), key);
+    }
+}

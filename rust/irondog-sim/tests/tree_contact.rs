@@ -158,13 +158,14 @@ fn the_contact_jacobian_gives_the_contact_point_velocity() {
     assert!(worst < 1e-12, "{worst}");
 }
 
-/// (a) Dropped 5 mm onto flat ground, held by the PD: 2 s at 1 ms.
+/// (a) Dropped 5 mm onto flat ground, held by the PD: 2 s at 1 ms. The soft feet overshoot
+/// their resting depth in the landing; the bars (as the standing check's) are from 0.5 s on.
 #[test]
 fn the_held_robot_dropped_on_flat_ground_settles() {
     let (robot, mut s, stand) = stepper(Plane::flat(), 1.0, 5e-3);
     let r = robot.config.legs.foot_radius;
     let steps = |t: f64| (t / DT).round() as usize;
-    let mut max_pen: f64 = 0.0;
+    let (mut max_pen, mut landing_pen) = (0.0_f64, 0.0_f64);
     let mut start = [Vec3::zeros(); 4];
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     let mut max_slip: f64 = 0.0;
@@ -179,7 +180,12 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
             capped_span = (capped_span.0.min(i), capped_span.1.max(i));
         }
         let kin = s.kinematics();
-        max_pen = max_pen.max(penetration(&s, &kin, r));
+        let pen = penetration(&s, &kin, r);
+        if i + 1 > steps(0.5) {
+            max_pen = max_pen.max(pen);
+        } else {
+            landing_pen = landing_pen.max(pen);
+        }
         let now = kin.foot_positions(s.model());
         if i + 1 == steps(0.5) {
             start = now;
@@ -198,12 +204,14 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
     let normal: f64 = c.impulse.iter().map(|i| i[0]).sum::<f64>() / DT;
     let weight = s.model().total_mass * 9.81;
     println!(
-        "flat drop: trunk height {:.4} m, range over the last 1 s {:.4} mm, penetration max {:.4} mm, \
+        "flat drop: trunk height {:.4} m, range over the last 1 s {:.4} mm, penetration max {:.4} mm after 0.5 s \
+         ({:.4} mm in the landing), \
          foot slip after 0.5 s max {:.4} mm, normal force {normal:.3} N (weight {weight:.3} N), \
          sweeps per step: mean {:.1}, most {iterations}, {capped} steps at the cap (steps {} to {})",
         s.q()[2],
         (hi - lo) * 1e3,
         max_pen * 1e3,
+        landing_pen * 1e3,
         max_slip * 1e3,
         sweeps as f64 / steps(2.0) as f64,
         capped_span.0,
@@ -217,6 +225,44 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
         (normal - weight).abs() < 1e-3 * weight,
         "{normal} vs {weight}"
     );
+}
+
+/// The soft contact's law (`ContactParams::stiffness`): settled on flat ground, each foot stands
+/// F/k deep under its normal force F; with k = ∞ (rigid) it stands on the surface.
+#[test]
+fn a_soft_foot_at_rest_stands_its_load_over_the_stiffness_deep() {
+    for stiffness in [6000.0, 30000.0, f64::INFINITY] {
+        let (robot, t) = robot();
+        let q = spawn(&robot, &t, &Plane::flat(), 1e-3);
+        let params = ContactParams {
+            stiffness,
+            ..ContactParams::new(&robot)
+        };
+        let Ok(mut s) = TreeStepper::new(t, Plane::flat(), params, DT, &q) else {
+            panic!("the stepper builds");
+        };
+        for _ in 0..2000 {
+            step_pd(&mut s, &q);
+        }
+        let c = *s.contacts();
+        let kin = s.kinematics();
+        let r = robot.config.legs.foot_radius;
+        for leg in 0..4 {
+            let depth = -foot_contact_point(s.model(), &kin, &Plane::flat(), r, leg).1;
+            let force = c.impulse[leg][0] / DT;
+            let expected = force / stiffness;
+            println!(
+                "k {stiffness} N/m, leg {leg}: normal force {force:.3} N, depth {:.4} mm (F/k {:.4} mm)",
+                depth * 1e3,
+                expected * 1e3
+            );
+            assert!(force > 2.0, "leg {leg} carries {force} N");
+            assert!(
+                (depth - expected).abs() < 1e-3 * expected.max(1e-6),
+                "leg {leg}: depth {depth} m against F/k = {expected} m"
+            );
+        }
+    }
 }
 
 /// The feet's largest travel (m) over `seconds` after a 0.2 s landing on a 5° slope, and the
@@ -391,6 +437,25 @@ fn bad_input_is_an_error_naming_it() {
     };
     let e = message(TreeStepper::new(t.clone(), Plane::flat(), bad, DT, &q));
     assert!(e.contains("friction") && e.contains("got -1"), "{e}");
+    for (bad, name) in [
+        (
+            ContactParams {
+                stiffness: 0.0,
+                ..params
+            },
+            "stiffness",
+        ),
+        (
+            ContactParams {
+                damping_ratio: -1.0,
+                ..params
+            },
+            "damping_ratio",
+        ),
+    ] {
+        let e = message(TreeStepper::new(t.clone(), Plane::flat(), bad, DT, &q));
+        assert!(e.contains(name) && e.contains("expected"), "{e}");
+    }
     let e = match Plane::new(Vec3::zeros(), Vec3::zeros()) {
         Ok(_) => panic!("accepted a zero normal"),
         Err(e) => e.to_string(),

@@ -305,8 +305,8 @@ fn push_down(w: &mut World) -> Result<(f64, f64, bool)> {
 }
 
 /// (d) The FL knee driven 0.3 rad to lower its foot: in the air it lowers it by about 3 cm;
-/// with the trunk fixed so that the feet just touch the ground, the ground stops it within
-/// 2 mm (both engines) and the trunk stays put.
+/// with the trunk fixed so that the feet just touch the ground, the ground stops it (rapier
+/// within 2 mm; the tree's soft contact F/k deep, F the foot's load) and the trunk stays put.
 #[test]
 fn under_a_low_fixed_trunk_the_ground_stops_a_foot() -> Result<()> {
     let m = RobotModel::default();
@@ -329,7 +329,6 @@ fn under_a_low_fixed_trunk_the_ground_stops_a_foot() -> Result<()> {
         );
         assert!(drop > 0.02, "the command lowers the foot {drop} m");
         assert!(touching, "{engine:?}: the FL foot touches");
-        assert!(deep < 0.002, "{engine:?}: penetration {deep} m");
         assert_eq!(bits(&w.trunk_position()), bits(&pos0), "{engine:?}");
         assert_eq!(bits(&w.trunk_quaternion()), bits(&quat0), "{engine:?}");
         if let Some(t) = w.as_tree() {
@@ -337,8 +336,19 @@ fn under_a_low_fixed_trunk_the_ground_stops_a_foot() -> Result<()> {
             assert!(v[..BASE_DOFS].iter().all(|x| *x == 0.0));
             // The foot pushes on the ground: the servo's load, not a foot come to rest on it.
             let force = t.stepper().contacts().impulse[Leg::FL.index()][0] / w.params().dt;
-            println!("Tree: the FL foot pushes on the ground with {force:.2} N");
+            // The soft contact stops it F/k deep (tree::contact, "Soft contacts").
+            let k = t.stepper().contact_solver().params().stiffness;
+            let depth = w.foot_penetrations()[Leg::FL.index()];
+            println!(
+                "Tree: the FL foot pushes on the ground with {force:.2} N, {:.3} mm deep (F/k {:.3} mm)",
+                1e3 * depth,
+                1e3 * force / k
+            );
             assert!(force > 1.0, "{force} N");
+            assert!((depth - force / k).abs() < 0.05 * force / k, "{depth} m");
+            assert!(deep < 1.2 * force / k, "{engine:?}: penetration {deep} m");
+        } else {
+            assert!(deep < 0.002, "{engine:?}: penetration {deep} m");
         }
     }
     Ok(())

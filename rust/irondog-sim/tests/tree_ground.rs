@@ -266,8 +266,11 @@ fn pd(stand: &[f64; NQ], q: &[f64; NQ], v: &GenVec) -> GenVec {
 struct Rest {
     /// Largest trunk displacement over the last second (m).
     trunk_motion: f64,
-    /// Deepest foot penetration after the landing (m).
+    /// Deepest foot penetration over the last second (m).
     penetration: f64,
+    /// The largest foot load over the contact stiffness at the end, F/k (m): where a soft foot
+    /// at rest stands.
+    load_depth: f64,
     /// Feet in contact at the end.
     feet: usize,
     /// Largest sweeps of a step after the landing.
@@ -289,6 +292,7 @@ fn rest(ground: TreeGround, at: [f64; 2], normal: Vec3, seconds: f64) -> Rest {
     let mut out = Rest {
         trunk_motion: 0.0,
         penetration: 0.0,
+        load_depth: 0.0,
         feet: 0,
         sweeps: 0,
         links: false,
@@ -301,8 +305,10 @@ fn rest(ground: TreeGround, at: [f64; 2], normal: Vec3, seconds: f64) -> Rest {
             Err(e) => panic!("step {k}: {e}"),
         };
         if k >= 200 {
-            out.penetration = c.gap.iter().fold(out.penetration, |a, g| a.max(-g));
             out.sweeps = out.sweeps.max(c.iterations);
+        }
+        if k > last {
+            out.penetration = c.gap.iter().fold(out.penetration, |a, g| a.max(-g));
         }
         out.links |= c.link_contact.iter().any(|x| *x);
         let p = Vec3::new(s.q()[0], s.q()[1], s.q()[2]);
@@ -313,6 +319,8 @@ fn rest(ground: TreeGround, at: [f64; 2], normal: Vec3, seconds: f64) -> Rest {
             out.trunk_motion = out.trunk_motion.max((p - start).norm());
         }
         out.feet = c.active.iter().filter(|a| **a).count();
+        let k = s.contact_solver().params().stiffness;
+        out.load_depth = c.impulse.iter().map(|i| i[0] / DT / k).fold(0.0, f64::max);
     }
     out
 }
@@ -339,17 +347,25 @@ fn the_held_robot_rests_on_the_slope_and_the_rough_ground() {
         ),
     ];
     for (name, g, at, normal) in cases {
-        let r = rest(g, at, normal, 2.0);
+        let r = rest(g, at, normal, 3.0);
         println!(
-            "{name} at {at:?}: trunk moves {:.4} mm in the last second, penetration {:.3} mm, {} feet, at most {} sweeps, links touch: {}",
+            "{name} at {at:?}: trunk moves {:.4} mm in the last second, penetration {:.3} mm (largest F/k {:.3} mm), {} feet, at most {} sweeps, links touch: {}",
             r.trunk_motion * 1e3,
             r.penetration * 1e3,
+            r.load_depth * 1e3,
             r.feet,
             r.sweeps,
             r.links
         );
         assert!(r.trunk_motion < 1e-4, "{name}: {}", r.trunk_motion);
-        assert!(r.penetration < 2e-3, "{name}: {}", r.penetration);
+        // A soft foot stands F/k deep (tree::contact): at rest no deeper than 1.1 times the
+        // largest load's.
+        assert!(
+            r.penetration < 1.1 * r.load_depth,
+            "{name}: {} against {}",
+            r.penetration,
+            r.load_depth
+        );
         assert!(r.feet >= 3, "{name}: {}", r.feet);
         assert!(!r.links, "{name}");
     }
@@ -406,7 +422,8 @@ fn feet_ride_the_tilting_platform() {
                 let p = kin.pos[b] + kin.rot[b] * material[l];
                 let on = r.transpose() * p;
                 let i = c.impulse[l];
-                let d = (on - last[l]).norm();
+                // Along the platform: a soft foot also sinks and rises with its load.
+                let d = (on - last[l]).xy().norm();
                 if i[1].hypot(i[2]) < 0.99 * i[0] {
                     stick[l] += d;
                 } else {

@@ -339,6 +339,7 @@ impl RobotConfig {
         }
         self.gait.validate()?;
         self.task.validate()?;
+        self.physics.tree.validate()?;
         Ok(())
     }
 

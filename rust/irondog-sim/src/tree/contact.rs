@@ -25,6 +25,15 @@
 //!   ([`ContactParams::baumgarte`], default 0.2 of the depth removed per step). A contact is
 //!   active when d < [`ContactParams::margin`], a limit when d − dt·(its closing speed at the
 //!   free velocity) < [`ContactParams::limit_margin`] (a fast joint can't jump over it).
+//! - Soft contacts ([`ContactParams::stiffness`] k finite, the default): in penetration a
+//!   contact's normal force is an implicit spring–damper on the depth p = −d at the end of the
+//!   step, f = k·p⁺ − c·u_n with c = 2ζ·√(k·m), m = 1/A_nn its effective mass (Catto's soft
+//!   step, in the role of MuJoCo's solref). With λ_n = f·dt this is the normal row regularised:
+//!   A_nn gains R = 1/(dt·(k·dt + c)) and b = k·d/(k·dt + c). An open contact keeps the rigid
+//!   speculative row (b = d/dt, no R): a foot reaches the surface without crossing it in that
+//!   step and sinks from there, so that touchdown does not depend on dt. A foot at rest under a
+//!   load F stands F/k deep. Friction stays rigid (the disc on μ·λ_n, the anchors), limits too.
+//!   k = ∞ is the rigid contact above.
 //! - Shapes (those of the rapier world): each foot sphere (centre [`crate::tree::TreeModel::foot`],
 //!   touching at c − r·n), and the boxes of the trunk, the femurs and the tibias
 //!   ([`LinkBox`], each box's corners as contact points). At most [`MAX_LINK_POINTS`] corners
@@ -205,8 +214,15 @@ pub struct ContactParams {
     pub foot_radius: f64,
     /// The Coulomb friction coefficient μ; default 1 (as `WorldParams::friction`).
     pub friction: f64,
-    /// The fraction of a penetration removed per step (Baumgarte β, in (0, 1]); default 0.2.
+    /// The fraction of a penetration removed per step (Baumgarte β, in (0, 1]) by rigid
+    /// contacts (`stiffness` infinite); default 0.2.
     pub baumgarte: f64,
+    /// The normal stiffness k of every contact (N/m; see "Soft contacts" in the module doc);
+    /// `f64::INFINITY`: rigid contacts. Default `physics.tree.contact_stiffness` (10000).
+    pub stiffness: f64,
+    /// The damping ratio ζ of a soft contact on its effective mass; default
+    /// `physics.tree.contact_damping_ratio` (1).
+    pub damping_ratio: f64,
     /// A contact whose gap is below this (m) is active (speculative while positive); default
     /// 0.005.
     pub margin: f64,
@@ -247,6 +263,8 @@ impl ContactParams {
             foot_radius: model.config.legs.foot_radius,
             friction: 1.0,
             baumgarte: 0.2,
+            stiffness: model.config.physics.tree.contact_stiffness,
+            damping_ratio: model.config.physics.tree.contact_damping_ratio,
             margin: 0.005,
             touch_distance: crate::params::CONTACT_TOLERANCE,
             max_iterations: 100,
@@ -280,6 +298,12 @@ impl ContactParams {
         }
         if !(self.baumgarte > 0.0 && self.baumgarte <= 1.0) {
             return bad("baumgarte", "in (0, 1]", self.baumgarte.to_string());
+        }
+        if self.stiffness.is_nan() || self.stiffness <= 0.0 {
+            return bad("stiffness", "> 0 (N/m) or inf", self.stiffness.to_string());
+        }
+        if !nonneg(self.damping_ratio) {
+            return bad("damping_ratio", ">= 0", self.damping_ratio.to_string());
         }
         if !nonneg(self.margin) {
             return bad("margin", ">= 0", self.margin.to_string());
@@ -690,6 +714,7 @@ impl ContactSolver {
             return out;
         }
         let rows = 3 * n + nl;
+        let soft = params.stiffness.is_finite();
         let bias = |gap: f64| {
             if gap >= 0.0 {
                 gap / dt
@@ -717,7 +742,9 @@ impl ContactSolver {
                 minv_jt[r] = factors.solve(&jac[r]);
                 w[r] = dot(&jac[r], v) - d.dot(&vs);
             }
-            w[3 * i] += bias(pt.at.gap);
+            if !soft {
+                w[3 * i] += bias(pt.at.gap);
+            }
             // An anchored foot's friction rows ask for −β·d/dt.
             if let (Some(beta), Some(Anchor::Held { material, ground })) =
                 (params.foot_anchor, self.anchors.get(pt.slot))
@@ -744,6 +771,23 @@ impl ContactSolver {
                 let x = dot(&jac[r], &minv_jt[c]);
                 a[r * rows + c] = x;
                 a[c * rows + r] = x;
+            }
+        }
+        if soft {
+            // The soft normal rows (module doc): in penetration A_nn + R and the spring's bias;
+            // open, the rigid speculative row.
+            let k = params.stiffness;
+            for (i, pt) in points[..n].iter().enumerate() {
+                let r = 3 * i;
+                let gap = pt.at.gap;
+                if gap >= 0.0 {
+                    w[r] += gap / dt;
+                } else {
+                    let ann = a[r * rows + r];
+                    let c = 2.0 * params.damping_ratio * (k / ann).sqrt();
+                    w[r] += k * gap / (k * dt + c);
+                    a[r * rows + r] = ann + 1.0 / (dt * (k * dt + c));
+                }
             }
         }
         let a = &*delassus;
