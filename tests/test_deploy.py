@@ -56,6 +56,10 @@ def robot_for(command: tuple[float, float, float]) -> Robot:
     """The run's scenario with its command range fixed to ``command`` and STEPS-step episodes."""
     kw = common.scenario_kwargs(common.read_yaml(RUN / "config.yml")["env_kwargs"])
     config = dict(kw["config"])
+    # A run saved before the engine was recorded in its config was trained on rapier, the only
+    # engine then (the float32 rounding bound of test_it_walks_as_the_sb3_policy is rapier's).
+    if "physics" not in common.read_yaml(RUN / "config.yml")["env_kwargs"]:
+        config["physics.engine"] = "rapier"
     config["task.commands.vx"] = [command[0], command[0]]
     config["task.commands.yaw_rate"] = [command[2], command[2]]
     config["task.max_episode_steps"] = STEPS

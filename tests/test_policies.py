@@ -45,9 +45,13 @@ def test_joint_mode_tracks_the_residual_foot_zero_rollout() -> None:
     of each target), so the trajectories are not bitwise equal; the contact dynamics amplify
     the rounding (on a shared machine we saw ≤ 2e-5 rad after 10 steps, ≤ 2e-4 rad after 25,
     and 0.16 rad after 250). Over one 0.5 s trot period (25 steps) both stay within 1e-3 rad of
-    each other, half the encoder noise (0.002 rad), on 8 seeds."""
-    residual = TrotVectorEnv(8, action_mode="residual_foot", num_threads=1)
-    joint = TrotVectorEnv(8, action_mode="joint", num_threads=1)
+    each other, half the encoder noise (0.002 rad), on 8 seeds. On the rapier engine: the tree's
+    touchdown (a foot that starts a step 1e-9 m above the ground lands on the rigid speculative
+    row, one below it on the soft contact's spring) turns the rounding into a jump at the first
+    touchdown it decides (measured: ≤ 3e-6 rad for 18 steps, then 3e-3 rad; docs/tree_engine.md),
+    which says nothing about the action modes."""
+    residual = TrotVectorEnv(8, action_mode="residual_foot", num_threads=1, physics="rapier")
+    joint = TrotVectorEnv(8, action_mode="joint", num_threads=1, physics="rapier")
     p_res, p_joint = BezierTrot(residual), BezierTrot(joint)
     o_res, _ = residual.reset(seed=100)
     o_joint, _ = joint.reset(seed=100)

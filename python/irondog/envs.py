@@ -206,7 +206,7 @@ def env_robot(
 
 def config_kwargs(robot: Robot) -> dict[str, Any]:
     """The values of the :data:`CONFIG_KWARGS` in ``robot``'s config, by argument name: what an
-    env built on ``robot`` uses (``{"max_episode_steps": 1000, "physics": "rapier"}``, shipped)."""
+    env built on ``robot`` uses (``{"max_episode_steps": 1000, "physics": "tree"}``, shipped)."""
     table = tomllib.loads(robot.config_toml())
     out: dict[str, Any] = {}
     for name, key in CONFIG_KWARGS.items():
@@ -934,7 +934,9 @@ Step ``info`` keys: {", ".join(f"``{k}``" for k in INFO_KEYS)}.
   only), seed lists and list reset masks, vector info dtypes and all-False keys as
   ``SyncVectorEnv``'s, ``max_episode_steps`` overriding a config dict's key instead of
   having to agree with it, and the ``physics`` argument (the engine: ``"tree"`` or
-  ``"rapier"``, the config key ``physics.engine``; before, rapier only).
+  ``"rapier"``, the config key ``physics.engine``; before, rapier only), and the shipped engine
+  ``"tree"`` (before 2026-12-17 ``"rapier"``; the task is the same, the physics is not
+  bit-identical across engines).
 """
 
 

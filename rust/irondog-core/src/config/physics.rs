@@ -86,7 +86,7 @@ impl TreePhysicsConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PhysicsConfig {
-    /// The engine: `"tree"` or `"rapier"`. Default `"rapier"`.
+    /// The engine: `"tree"` or `"rapier"`. Default `"tree"` (`"rapier"` before 2026-12-17).
     pub engine: EngineKind,
     /// The tree engine's settings.
     pub tree: TreePhysicsConfig,
