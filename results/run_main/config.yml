@@ -47,3 +47,8 @@ env_kwargs:
     task.reward.tracking_sigma: 0.1
     task.reward.scales.tracking_yaw_rate: 1.0
     task.reward.yaw_tracking_sigma: 0.2
+    task.max_episode_steps: 1000
+    physics.engine: tree
+  physics: tree
+seed: 0
+checkpoint_freq: 100000
