@@ -162,7 +162,7 @@ def test_step_infos_carry_terms_and_scalars() -> None:
         np.testing.assert_allclose(terms, sim.reward_terms[i], rtol=0, atol=0)
         assert sum(terms) == pytest.approx(float(rew[i]), abs=1e-5)
         floats = {"sim_unstable", "x_velocity", "distance", "roll", "pitch"}
-        assert set(INFO_SCALARS) == {*floats, "clamped_legs"}
+        assert set(INFO_SCALARS) == {*floats, "clamped_legs", "terrain_level"}
         for key in floats:
             assert isinstance(info[key], float)
         assert info["roll"] == pytest.approx(float(sim.roll[i]))
@@ -170,6 +170,8 @@ def test_step_infos_carry_terms_and_scalars() -> None:
         # as the Gymnasium env's info: the legs whose targets were clamped, an int
         assert isinstance(info["clamped_legs"], int)
         assert info["clamped_legs"] == int(sim.clamped[i])
+        assert isinstance(info["terrain_level"], int)
+        assert info["terrain_level"] == int(sim.terrain_level[i]) == 0
 
 
 def test_clamped_legs_counts_clamped_targets() -> None:

@@ -71,6 +71,7 @@ INFO_KEYS: tuple[str, ...] = (
     "roll",
     "pitch",
     "clamped_legs",
+    "terrain_level",
 )
 """The keys of every step's ``info``."""
 
@@ -419,6 +420,7 @@ class TrotEnv(gymnasium.Env[ObsArray, ActArray]):
         info["roll"] = float(self.sim.roll[0])
         info["pitch"] = float(self.sim.pitch[0])
         info["clamped_legs"] = int(self.sim.clamped[0])
+        info["terrain_level"] = int(self.sim.terrain_level[0])
         return obs[0].copy(), float(reward[0]), bool(terminated[0]), bool(truncated[0]), info
 
     # Typed Any: Gymnasium's own annotation (a free RenderFrame TypeVar) admits no concrete type.
@@ -576,6 +578,7 @@ class TrotVectorEnv(gymnasium.vector.VectorEnv[ObsArray, ActArray, npt.NDArray[A
             ("roll", sim.roll.astype(np.float64)),
             ("pitch", sim.pitch.astype(np.float64)),
             ("clamped_legs", sim.clamped.astype(np.int64)),
+            ("terrain_level", sim.terrain_level.astype(np.int64)),
         ]
         return values
 
@@ -870,6 +873,7 @@ state unchanged. The meaning depends on ``action_mode``:
 ``task.action.foot_scale`` per unit; ``residual_joint`` offsets the baseline's joint targets by
 ``task.action.joint_scale`` per unit; ``joint`` maps −1 … 1 linearly onto each joint's limits.
 ``info['clamped_legs']`` counts the legs whose targets were clamped to the workspace or limits.
+``info['terrain_level']`` is the episode's terrain level (the curriculum's, docs/envs.md).
 
 ## Observation Space
 {OBS_SIZE} float32 values (``irondog.OBS_LAYOUT``), sensor readings as the robot has them:

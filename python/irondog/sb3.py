@@ -35,9 +35,18 @@ from irondog.robot import ConfigArg, Robot
 with extra_hint("train", "irondog.sb3"):
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-INFO_SCALARS = ("sim_unstable", "x_velocity", "distance", "roll", "pitch", "clamped_legs")
+INFO_SCALARS = (
+    "sim_unstable",
+    "x_velocity",
+    "distance",
+    "roll",
+    "pitch",
+    "clamped_legs",
+    "terrain_level",
+)
 """The per-step values put in every info dict, besides ``reward/<term>``: floats, and
-``clamped_legs`` an int (the legs whose targets were clamped, as the Gymnasium env's info)."""
+``clamped_legs`` and ``terrain_level`` ints (the legs whose targets were clamped and the
+episode's terrain level, as the Gymnasium env's info)."""
 
 ENV_METHODS = (
     "baseline_actions",
@@ -369,6 +378,7 @@ class IronDogVecEnv(VecEnv):
             sim.roll.tolist(),
             sim.pitch.tolist(),
             sim.clamped.tolist(),
+            sim.terrain_level.tolist(),
         )
         infos: list[dict[str, Any]] = []
         for i, row in enumerate(terms):
@@ -379,6 +389,7 @@ class IronDogVecEnv(VecEnv):
             info["roll"] = cols[3][i]
             info["pitch"] = cols[4][i]
             info["clamped_legs"] = cols[5][i]
+            info["terrain_level"] = cols[6][i]
             infos.append(info)
         return infos
 

@@ -34,6 +34,14 @@ pub struct RewardInputs {
     pub foot_contact: [bool; 4],
     /// Each foot's (x, y) velocity, world frame (m/s).
     pub foot_velocity: [[f64; 2]; 4],
+    /// Whether each foot touched down this step: in contact after some time in the air (the
+    /// physics crate's `FeetAirTime`, legged_gym's `first_contact`).
+    pub touchdown: [bool; 4],
+    /// Each foot's air time (s): the control steps since its last contact, this step included,
+    /// times the control step (legged_gym's `feet_air_time` at its first contact).
+    pub air_time: [f64; 4],
+    /// The links other than the feet (trunk, femurs, tibias) touching the ground this step.
+    pub link_contacts: u32,
 }
 
 /// One reward term. Its contribution per control step is `scale · value`, the scale read from
@@ -136,6 +144,33 @@ pub const REWARD_TABLE: &[RewardTerm] = &[
                 .map(|l| i.foot_velocity[l][0].powi(2) + i.foot_velocity[l][1].powi(2))
                 .sum()
         },
+    },
+    RewardTerm {
+        name: "reward_feet_air_time",
+        key: "feet_air_time",
+        doc: "Σ over the feet that touched down this step of (air time − \
+              task.reward.feet_air_time_target), 0 while |(vx, vy)_cmd| < \
+              task.reward.feet_air_time_min_command (s)",
+        default_scale: 0.0,
+        when_terminated: true,
+        value: |i, r| {
+            if i.command.vx.hypot(i.command.vy) < r.feet_air_time_min_command {
+                return 0.0;
+            }
+            (0..4)
+                .filter(|&l| i.touchdown[l])
+                .map(|l| i.air_time[l] - r.feet_air_time_target)
+                .sum()
+        },
+    },
+    RewardTerm {
+        name: "cost_collision",
+        key: "collision",
+        doc: "the number of links other than the feet (trunk, femurs, tibias) touching the \
+              ground (1)",
+        default_scale: 0.0,
+        when_terminated: true,
+        value: |i, _| f64::from(i.link_contacts),
     },
     RewardTerm {
         name: "reward_alive",

@@ -76,6 +76,9 @@ fn a_still_stand_on_command_earns_the_tracking_and_alive_scales_only() {
         prev_action: [0.5; 12],
         foot_contact: [true; 4],
         foot_velocity: [[0.0; 2]; 4],
+        touchdown: [false; 4],
+        air_time: [0.0; 4],
+        link_contacts: 0,
     };
     let t = weighted_terms(&inputs, &r);
     for (i, term) in REWARD_TABLE.iter().enumerate() {
@@ -170,4 +173,81 @@ fn docs_envs_lists_every_term_with_its_key_default_and_falling_step_rule() {
             t.default_scale
         );
     }
+}
+
+fn term(name: &str) -> &'static irondog_core::reward::RewardTerm {
+    REWARD_TABLE
+        .iter()
+        .find(|t| t.name == name)
+        .expect("a term of that name")
+}
+
+fn still_inputs() -> RewardInputs {
+    RewardInputs {
+        lin_vel: [0.0; 2],
+        yaw_rate: 0.0,
+        command: Command::new(0.1, 0.0, 0.0),
+        roll: 0.0,
+        pitch: 0.0,
+        height_error: 0.0,
+        servo_torque: [0.0; 12],
+        servo_velocity: [0.0; 12],
+        action: [0.0; 12],
+        prev_action: [0.0; 12],
+        foot_contact: [true; 4],
+        foot_velocity: [[0.0; 2]; 4],
+        touchdown: [false; 4],
+        air_time: [0.0; 4],
+        link_contacts: 0,
+    }
+}
+
+#[test]
+fn feet_air_time_sums_the_touchdowns_air_time_over_the_target_when_a_move_is_commanded() {
+    let r = RobotConfig::iron_dog_mini().task.reward;
+    assert_eq!(r.feet_air_time_target, 0.25);
+    assert_eq!(r.feet_air_time_min_command, 0.02);
+    let f = term("reward_feet_air_time").value;
+    let mut i = still_inputs();
+    assert_eq!(f(&i, &r), 0.0, "no touchdown, nothing earned");
+    // FR and BL touch down after 0.30 s and 0.22 s in the air; FL is in the air (0.1 s so far)
+    // and BR stands: only the touchdowns count.
+    i.touchdown = [true, false, false, true];
+    i.air_time = [0.30, 0.10, 0.02, 0.22];
+    let want = (0.30 - 0.25) + (0.22 - 0.25);
+    assert!((f(&i, &r) - want).abs() < 1e-12, "{} vs {want}", f(&i, &r));
+    // A lateral or diagonal command counts by its norm.
+    i.command = Command::new(0.015, 0.015, 0.0);
+    assert!(
+        (f(&i, &r) - want).abs() < 1e-12,
+        "|(0.015, 0.015)| = 0.021 m/s is a move"
+    );
+    // Below the threshold (a stand, or a yaw-only command) it is zero.
+    i.command = Command::new(0.01, 0.01, 0.3);
+    assert_eq!(f(&i, &r), 0.0);
+    i.command = Command::ZERO;
+    assert_eq!(f(&i, &r), 0.0);
+}
+
+#[test]
+fn collision_counts_the_links_other_than_the_feet_on_the_ground() {
+    let r = RobotConfig::iron_dog_mini().task.reward;
+    let f = term("cost_collision").value;
+    let mut i = still_inputs();
+    assert_eq!(f(&i, &r), 0.0);
+    i.link_contacts = 3;
+    assert_eq!(f(&i, &r), 3.0);
+    let k = REWARD_SCALE_KEYS
+        .iter()
+        .position(|k| *k == "collision")
+        .expect("key");
+    let o = vec![(
+        "task.reward.scales.collision".to_string(),
+        toml::Value::Float(-0.5),
+    )];
+    let scaled = RobotConfig::with_overrides(None, &o)
+        .expect("override")
+        .task
+        .reward;
+    assert_eq!(weighted_terms(&i, &scaled)[k], -1.5);
 }

@@ -226,6 +226,7 @@ pub struct BatchSim {
     roll: Py<PyArray1<f32>>,
     pitch: Py<PyArray1<f32>>,
     clamped: Py<PyArray1<i32>>,
+    terrain_level: Py<PyArray1<i32>>,
 }
 
 type StepOutputs = (
@@ -296,6 +297,12 @@ impl BatchSim {
             "clamped",
             &self.clamped,
             infos.iter().map(|i| i.clamped as i32),
+        )?;
+        fill(
+            py,
+            "terrain_level",
+            &self.terrain_level,
+            infos.iter().map(|i| i.terrain_level as i32),
         )?;
         Ok(())
     }
@@ -416,6 +423,7 @@ impl BatchSim {
             roll: PyArray1::zeros(py, n, false).unbind(),
             pitch: PyArray1::zeros(py, n, false).unbind(),
             clamped: PyArray1::zeros(py, n, false).unbind(),
+            terrain_level: PyArray1::zeros(py, n, false).unbind(),
         })
     }
 
@@ -573,6 +581,25 @@ impl BatchSim {
     #[getter]
     fn clamped(&self, py: Python<'_>) -> Py<PyArray1<i32>> {
         self.clamped.clone_ref(py)
+    }
+
+    /// The terrain level of the episode each env's last step belonged to (docs/envs.md,
+    /// "Terrain curriculum"), (N,) int32 (reused array).
+    #[getter]
+    fn terrain_level(&self, py: Python<'_>) -> Py<PyArray1<i32>> {
+        self.terrain_level.clone_ref(py)
+    }
+
+    /// Each env's terrain level now, (N,) int32 (a new array): after a reset, the level of the
+    /// episode it starts (the curriculum moves it at resets).
+    fn terrain_levels<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<i32>> {
+        let levels: Vec<i32> = self
+            .sim
+            .terrain_levels()
+            .into_iter()
+            .map(|l| l as i32)
+            .collect();
+        PyArray1::from_vec(py, levels)
     }
 
     /// The action of each env that reproduces the baseline gait at its next step, (N, 12)

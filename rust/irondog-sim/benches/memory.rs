@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use irondog_core::RobotModel;
 use irondog_core::config::EngineKind;
 use irondog_core::task::OBS_SIZE;
+use irondog_sim::env::N_REWARD_TERMS;
 use irondog_sim::{BatchSim, Env, EnvOptions, Physics, World, WorldParams};
 
 /// The system allocator, counting live bytes and the number and bytes of allocations.
@@ -107,7 +108,7 @@ fn measure(engine: EngineKind) {
     }
     let built = live() - before;
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     let zero = [0.0f32; 12];
     for _ in 0..50 {
         if env.step(&zero, &mut obs, &mut terms).is_err() {

@@ -3,12 +3,15 @@
 //! its rollout does not depend on N or the thread count. No auto-reset here: the caller resets
 //! the envs it chooses ([`BatchSim::reset_subset`]).
 
+use std::sync::Arc;
+
 use irondog_core::RobotModel;
 use irondog_core::task::OBS_SIZE;
 use rayon::prelude::*;
 
 use crate::env::{Env, EnvOptions, N_REWARD_TERMS, StepInfo};
 use crate::error::{Error, Result};
+use crate::terrain::{TerrainKind, TerrainLevels};
 
 /// The number of action components per env.
 pub const ACTION_SIZE: usize = 12;
@@ -42,7 +45,7 @@ fn step_one(e: &mut Env, a: &[f32], o: &mut [f32], t: &mut [f32]) -> Result<Step
         .map_err(|_| bad("actions", "a chunk of 12".to_string()))?;
     let t: &mut [f32; N_REWARD_TERMS] = t
         .try_into()
-        .map_err(|_| bad("reward terms", "a chunk of 8".to_string()))?;
+        .map_err(|_| bad("reward terms", format!("a chunk of {N_REWARD_TERMS}")))?;
     e.step(a, o, t)
 }
 
@@ -63,6 +66,13 @@ impl BatchSim {
             .thread_name(|i| format!("irondog-sim-{i}"))
             .build()
             .map_err(|e| bad("num_threads", e.to_string()))?;
+        let mut opts = opts;
+        let t = &model.config.task.terrain;
+        if t.curriculum && opts.terrain == TerrainKind::Rough && opts.terrain_levels.is_none() {
+            // Built once, shared by every env (`Env::new` checks the config first).
+            model.config.task.validate()?;
+            opts.terrain_levels = Some(Arc::new(TerrainLevels::new(t)));
+        }
         let envs = (0..num_envs)
             .map(|_| Env::new(model, opts.clone()))
             .collect::<Result<Vec<_>>>()?;
@@ -315,6 +325,12 @@ impl BatchSim {
     /// Unstable-simulation flags (0 or 1) of the last step, N.
     pub fn sim_unstable(&self) -> &[u8] {
         &self.sim_unstable
+    }
+
+    /// Each env's terrain level now ([`Env::terrain_level`]): after a reset, the level of the
+    /// episode it starts.
+    pub fn terrain_levels(&self) -> Vec<u32> {
+        self.envs.iter().map(Env::terrain_level).collect()
     }
 
     /// Each env's [`StepInfo`] of the last step (x velocity, distance, roll, pitch, …).

@@ -21,10 +21,10 @@ use crate::randomize::{self, Episode};
 use crate::rng::Rng;
 use crate::sensors::Sensors;
 use crate::task::{
-    self, ActionMode, TaskState, fallen_at, joint_targets, reward_terms_at, roll_pitch_yaw,
-    sample_command, write_observation,
+    self, ActionMode, FeetAirTime, TaskState, fallen_at, joint_targets, reward_terms_at,
+    roll_pitch_yaw, sample_command, write_observation,
 };
-use crate::terrain::{Heightfield, TerrainKind};
+use crate::terrain::{Heightfield, TerrainKind, TerrainLevels};
 
 pub use irondog_core::reward::N_REWARD_TERMS;
 
@@ -45,6 +45,9 @@ pub struct EnvOptions {
     pub world: Option<WorldParams>,
     /// Uniform noise bound on the initial joint angles (rad). Default 0.02.
     pub joint_noise: f64,
+    /// The terrain curriculum's grounds, shared by the envs of a batch; `None`: the env builds
+    /// its own when `task.terrain.curriculum` is on with the rough terrain. Default `None`.
+    pub terrain_levels: Option<Arc<TerrainLevels>>,
 }
 
 impl Default for EnvOptions {
@@ -56,6 +59,7 @@ impl Default for EnvOptions {
             gait_preset: "default".to_string(),
             world: None,
             joint_noise: 0.02,
+            terrain_levels: None,
         }
     }
 }
@@ -81,6 +85,8 @@ pub struct StepInfo {
     pub pitch: f64,
     /// Legs whose targets were clamped to the workspace or joint limits this step.
     pub clamped: u32,
+    /// The episode's terrain level ([`Env::terrain_level`]).
+    pub terrain_level: u32,
 }
 
 /// One robot episode.
@@ -115,6 +121,14 @@ pub struct Env {
     failed: Option<String>,
     corrupt_next: bool,
     fail_next: bool,
+    /// The curriculum's grounds: `Some` when `task.terrain.curriculum` is on and the terrain
+    /// is rough.
+    levels: Option<Arc<TerrainLevels>>,
+    /// The terrain level; it survives resets.
+    terrain_level: u32,
+    /// The distance walked along the sampled command's direction this episode (m).
+    progress: f64,
+    air: FeetAirTime,
 }
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
@@ -150,6 +164,18 @@ impl Env {
         let standing_height = -lowest + model.config.legs.foot_radius;
         let mut rng = Rng::new(0);
         let sensors = Sensors::new_episode(&cfg.sensors, &mut rng);
+        let t = &cfg.terrain;
+        let levels = (t.curriculum && opts.terrain == TerrainKind::Rough).then(|| {
+            opts.terrain_levels
+                .clone()
+                .filter(|l| l.levels() == t.curriculum_levels)
+                .unwrap_or_else(|| Arc::new(TerrainLevels::new(t)))
+        });
+        let terrain_level = match (&levels, opts.terrain) {
+            (Some(_), _) => t.curriculum_start,
+            (None, TerrainKind::Rough) => t.curriculum_levels - 1,
+            (None, _) => 0,
+        };
         Ok(Env {
             model: model.clone(),
             cfg,
@@ -175,6 +201,10 @@ impl Env {
             failed: None,
             corrupt_next: false,
             fail_next: false,
+            levels,
+            terrain_level,
+            progress: 0.0,
+            air: FeetAirTime::default(),
         })
     }
 
@@ -182,6 +212,7 @@ impl Env {
     /// the terrain (rough: a heightfield of a seed drawn here), the world in the standing pose
     /// with seeded joint noise, and the first observation ([`Env::observation`]).
     pub fn reset(&mut self, seed: u64) -> Result<()> {
+        let level = self.next_terrain_level();
         let mut rng = Rng::new(seed);
         let command = sample_command(&self.ranges, &mut rng);
         let sensors = Sensors::new_episode(&self.cfg.sensors, &mut rng);
@@ -200,14 +231,18 @@ impl Env {
         if let Some(d) = episode.servo_deadband {
             p.servo.deadband = d;
         }
-        p.ground = match self.opts.terrain {
-            TerrainKind::Flat => Ground::Flat,
-            TerrainKind::Rough => Ground::Rough(Arc::new(Heightfield::rough(
+        p.ground = match (self.opts.terrain, &self.levels) {
+            (TerrainKind::Flat, _) => Ground::Flat,
+            (TerrainKind::Rough, Some(levels)) => match levels.ground(level, rng.next_u64()) {
+                Some(h) => Ground::Rough(h),
+                None => Ground::Flat,
+            },
+            (TerrainKind::Rough, None) => Ground::Rough(Arc::new(Heightfield::rough(
                 &self.cfg.terrain,
                 rng.next_u64(),
             ))),
-            TerrainKind::Slope => Ground::Slope(self.cfg.terrain.clone()),
-            TerrainKind::Tilt => Ground::Tilt(self.cfg.terrain.clone()),
+            (TerrainKind::Slope, _) => Ground::Slope(self.cfg.terrain.clone()),
+            (TerrainKind::Tilt, _) => Ground::Tilt(self.cfg.terrain.clone()),
         };
         let noise = self.opts.joint_noise;
         p.joint_offset = std::array::from_fn(|_| rng.range(-noise, noise));
@@ -227,6 +262,9 @@ impl Env {
         self.failed = None;
         self.corrupt_next = false;
         self.fail_next = false;
+        self.terrain_level = level;
+        self.progress = 0.0;
+        self.air = FeetAirTime::default();
         let state = self.state()?;
         let rpy = roll_pitch_yaw(&state.trunk_rotation);
         self.yaw0 = rpy[2];
@@ -234,6 +272,43 @@ impl Env {
         self.observe(&state, &rpy, &Vector3::zeros(), &mut obs)?;
         self.obs = obs;
         Ok(())
+    }
+
+    /// The terrain level of the episode: with the curriculum (`task.terrain.curriculum`, rough
+    /// terrain) its level in [0, `curriculum_levels` − 1]; without it `curriculum_levels` − 1 on
+    /// the rough terrain (its full `rough_amplitude`) and 0 on the others.
+    pub fn terrain_level(&self) -> u32 {
+        self.terrain_level
+    }
+
+    /// The distance walked along the episode's sampled command direction (m): the integral of
+    /// the trunk's velocity in the heading frame projected on (vx, vy)/|(vx, vy)| of the
+    /// command; 0 for a zero command.
+    pub fn progress(&self) -> f64 {
+        self.progress
+    }
+
+    /// The curriculum's level for the next episode: the current one moved by the episode that
+    /// ended (unchanged without the curriculum, before any step, or for a command below
+    /// 1 mm/s). The commanded distance is |(vx, vy)| of the sampled command times the full
+    /// episode (`max_episode_steps · control_dt`), so an episode cut short by a fall counts
+    /// what it did not walk.
+    fn next_terrain_level(&self) -> u32 {
+        let t = &self.cfg.terrain;
+        if self.levels.is_none() || self.steps == 0 {
+            return self.terrain_level;
+        }
+        let speed = self.sampled.vx.hypot(self.sampled.vy);
+        let commanded = speed * f64::from(self.cfg.max_episode_steps) * self.cfg.control_dt;
+        if speed < 1e-3 {
+            self.terrain_level
+        } else if self.progress > t.curriculum_up * commanded {
+            (self.terrain_level + 1).min(t.curriculum_levels - 1)
+        } else if self.progress < t.curriculum_down * commanded {
+            self.terrain_level.saturating_sub(1)
+        } else {
+            self.terrain_level
+        }
     }
 
     /// The robot model.
@@ -420,6 +495,9 @@ impl Env {
             foot_contact: w.foot_contacts(),
             foot_velocity: fv.map(v3),
             ground_height: w.ground_height(p.x, p.y),
+            link_contacts: w.link_contacts(),
+            touchdown: self.air.touchdown,
+            air_time: self.air.air_time,
         })
     }
 
@@ -519,6 +597,7 @@ impl Env {
         StepInfo {
             terminated: true,
             sim_unstable: true,
+            terrain_level: self.terrain_level,
             ..StepInfo::default()
         }
     }
@@ -542,6 +621,7 @@ impl Env {
             w.add_trunk_velocity([f64::NAN, 0.0, 0.0]);
         }
         w.step_control()?;
+        self.air.update(w.foot_contacts(), self.cfg.control_dt);
         self.steps += 1;
         if std::mem::take(&mut self.fail_next) {
             return Err(Error::InvalidParameter {
@@ -554,6 +634,7 @@ impl Env {
         let accel = (state.trunk_linvel - self.prev_linvel) / self.cfg.control_dt;
         self.prev_linvel = state.trunk_linvel;
         let rpy = roll_pitch_yaw(&state.trunk_rotation);
+        self.progress += self.cfg.control_dt * along_command(&self.sampled, &state, rpy[2]);
         let terms = reward_terms_at(
             &self.cfg,
             &state,
@@ -592,8 +673,22 @@ impl Env {
             roll,
             pitch,
             clamped,
+            terrain_level: self.terrain_level,
         })
     }
+}
+
+/// The trunk's speed (m/s) along the command's (vx, vy) direction in the heading frame (the
+/// world turned by −`yaw`); 0 for a zero (vx, vy).
+fn along_command(cmd: &Command, s: &TaskState, yaw: f64) -> f64 {
+    let speed = cmd.vx.hypot(cmd.vy);
+    if speed == 0.0 {
+        return 0.0;
+    }
+    let (sy, cy) = yaw.sin_cos();
+    let v = s.trunk_linvel;
+    let (vx, vy) = (cy * v.x + sy * v.y, -sy * v.x + cy * v.y);
+    (vx * cmd.vx + vy * cmd.vy) / speed
 }
 
 /// An angle wrapped to [−π, π).

@@ -64,6 +64,8 @@ pub trait Physics {
     fn add_trunk_velocity(&mut self, dv: [f64; 3]);
     /// Which feet touch the ground, leg order.
     fn foot_contacts(&self) -> [bool; 4];
+    /// How many links other than the feet (the trunk, femurs and tibias) touch the ground.
+    fn link_contacts(&self) -> u32;
     /// Velocities of the foot sphere centres (m/s, world frame), leg order.
     fn foot_velocities(&self) -> [[f64; 3]; 4];
     /// Foot sphere centres (m), leg order.
@@ -198,6 +200,9 @@ impl Physics for World {
     fn foot_contacts(&self) -> [bool; 4] {
         dispatch!(self, w => Physics::foot_contacts(w.as_ref()))
     }
+    fn link_contacts(&self) -> u32 {
+        dispatch!(self, w => Physics::link_contacts(w.as_ref()))
+    }
     fn foot_velocities(&self) -> [[f64; 3]; 4] {
         dispatch!(self, w => Physics::foot_velocities(w.as_ref()))
     }
@@ -288,6 +293,9 @@ impl Physics for RobotWorld {
     }
     fn foot_contacts(&self) -> [bool; 4] {
         RobotWorld::foot_contacts(self)
+    }
+    fn link_contacts(&self) -> u32 {
+        RobotWorld::link_contacts(self)
     }
     fn foot_velocities(&self) -> [[f64; 3]; 4] {
         RobotWorld::foot_velocities(self)

@@ -65,6 +65,48 @@ pub struct TaskState {
     pub foot_velocity: [Vector3<f64>; 4],
     /// The ground height under the trunk centre (m).
     pub ground_height: f64,
+    /// How many links other than the feet (trunk, femurs, tibias) touch the ground.
+    pub link_contacts: u32,
+    /// Which feet touched down this control step (in contact, and not at the previous one).
+    pub touchdown: [bool; 4],
+    /// Each foot's air time (s): the control steps since its last contact, this one included,
+    /// times the control step; the swing's duration on a touchdown step ([`FeetAirTime`]).
+    pub air_time: [f64; 4],
+}
+
+/// Each foot's air time, legged_gym's `feet_air_time` bookkeeping at the control rate. A foot
+/// counts as in contact on a step if it touches now or touched at the previous step
+/// (legged_gym's `contact_filt`, so that a one-step bounce at a landing is not a new swing).
+/// Every step a foot's air time grows by the control step; a foot in (filtered) contact whose
+/// air time was above zero has touched down (the step's [`TaskState::touchdown`], its air time
+/// the swing's); a foot in contact then restarts at zero. Zero at a reset, so a foot standing
+/// from the start never counts as a touchdown.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FeetAirTime {
+    /// The time since each foot's last (filtered) contact step (s), zero while in contact.
+    pub since_contact: [f64; 4],
+    /// Whether each foot touched at the previous step (unfiltered).
+    pub last_contact: [bool; 4],
+    /// The last update's touchdowns.
+    pub touchdown: [bool; 4],
+    /// The last update's air times (s), before the feet in contact restart.
+    pub air_time: [f64; 4],
+}
+
+impl FeetAirTime {
+    /// One control step of `dt` (s) that ended with the feet `contact`.
+    pub fn update(&mut self, contact: [bool; 4], dt: f64) {
+        for (l, &c) in contact.iter().enumerate() {
+            let filtered = c || self.last_contact[l];
+            self.last_contact[l] = c;
+            self.touchdown[l] = filtered && self.since_contact[l] > 0.0;
+            self.since_contact[l] += dt;
+            self.air_time[l] = self.since_contact[l];
+            if filtered {
+                self.since_contact[l] = 0.0;
+            }
+        }
+    }
 }
 
 /// Roll, pitch and yaw (rad) of an orientation, `R = Rz(yaw)·Ry(pitch)·Rx(roll)`.
@@ -199,6 +241,9 @@ pub(crate) fn reward_terms_at(
         prev_action: *prev_action,
         foot_contact: s.foot_contact,
         foot_velocity: s.foot_velocity.map(|f| [f.x, f.y]),
+        touchdown: s.touchdown,
+        air_time: s.air_time,
+        link_contacts: s.link_contacts,
     };
     weighted_terms(&inputs, &cfg.reward)
 }

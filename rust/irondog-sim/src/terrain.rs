@@ -2,6 +2,8 @@
 //! and `tilt` (a platform whose roll and pitch follow a schedule). This module makes the
 //! geometry; the world turns it into colliders.
 
+use std::sync::Arc;
+
 use irondog_core::task::TerrainConfig;
 
 use crate::error::{Error, Result};
@@ -147,6 +149,54 @@ impl Heightfield {
         let h = |a: usize, b: usize| self.heights[a * self.n + b];
         (1.0 - fu) * ((1.0 - fv) * h(i, j) + fv * h(i, j + 1))
             + fu * ((1.0 - fv) * h(i + 1, j) + fv * h(i + 1, j + 1))
+    }
+}
+
+/// Heightfields per curriculum level: the level's one is drawn from these at each reset.
+pub const CURRICULUM_VARIANTS: usize = 4;
+
+/// The terrain curriculum's grounds ([`TerrainConfig::curriculum`]): for each level l above 0,
+/// [`CURRICULUM_VARIANTS`] seeded heightfields of amplitude `rough_amplitude · l / (levels −
+/// 1)`, built once and shared by every env of a batch; level 0 is flat. Their seeds are fixed
+/// (level and variant), so every env sees the same grounds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TerrainLevels {
+    levels: u32,
+    fields: Vec<Arc<Heightfield>>,
+}
+
+impl TerrainLevels {
+    /// The grounds of `cfg`'s `curriculum_levels` levels.
+    pub fn new(cfg: &TerrainConfig) -> TerrainLevels {
+        let levels = cfg.curriculum_levels.max(2);
+        let mut fields = Vec::with_capacity((levels as usize - 1) * CURRICULUM_VARIANTS);
+        for l in 1..levels {
+            let level_cfg = TerrainConfig {
+                rough_amplitude: cfg.rough_amplitude * f64::from(l) / f64::from(levels - 1),
+                ..cfg.clone()
+            };
+            for v in 0..CURRICULUM_VARIANTS {
+                let seed = 0xC022_1C00_0000_0000 ^ (u64::from(l) << 8) ^ v as u64;
+                fields.push(Arc::new(Heightfield::rough(&level_cfg, seed)));
+            }
+        }
+        TerrainLevels { levels, fields }
+    }
+
+    /// The number of levels.
+    pub fn levels(&self) -> u32 {
+        self.levels
+    }
+
+    /// Level `level`'s heightfield for a draw `pick` (any number; `pick % CURRICULUM_VARIANTS`
+    /// chooses the variant); `None` for level 0 (flat) or past the last level.
+    pub fn ground(&self, level: u32, pick: u64) -> Option<Arc<Heightfield>> {
+        if level == 0 || level >= self.levels {
+            return None;
+        }
+        let i = (level as usize - 1) * CURRICULUM_VARIANTS
+            + (pick % CURRICULUM_VARIANTS as u64) as usize;
+        self.fields.get(i).cloned()
     }
 }
 

@@ -5,6 +5,7 @@ use irondog_core::RobotModel;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::Physics;
 use irondog_sim::batch::ACTION_SIZE;
+use irondog_sim::env::N_REWARD_TERMS;
 use irondog_sim::rng::Rng;
 use irondog_sim::{BatchSim, EnvOptions, Error, Result};
 
@@ -51,7 +52,7 @@ fn rollout(
             );
             o.1.push(b.rewards()[i].to_bits());
             o.1.extend(
-                b.reward_terms()[i * 8..(i + 1) * 8]
+                b.reward_terms()[i * N_REWARD_TERMS..(i + 1) * N_REWARD_TERMS]
                     .iter()
                     .map(|v| v.to_bits()),
             );
@@ -240,7 +241,7 @@ fn world_vs_env_cost() -> Result<()> {
     );
     let mut e = irondog_sim::Env::new(&m, EnvOptions::default())?;
     e.reset(0)?;
-    let (mut o, mut r) = ([0.0f32; OBS_SIZE], [0.0f32; 8]);
+    let (mut o, mut r) = ([0.0f32; OBS_SIZE], [0.0f32; N_REWARD_TERMS]);
     let t0 = std::time::Instant::now();
     for _ in 0..200 {
         e.step(&[0.0; 12], &mut o, &mut r)?;

@@ -7,6 +7,7 @@ use irondog_core::gait::Pattern;
 use irondog_core::task::OBS_SIZE;
 use irondog_core::{RobotConfig, RobotModel};
 use irondog_sim::Physics;
+use irondog_sim::env::N_REWARD_TERMS;
 use irondog_sim::rng::Rng;
 use irondog_sim::task::ActionMode;
 use irondog_sim::terrain::TerrainKind;
@@ -44,7 +45,7 @@ fn rollout(e: &mut Env, seed: u64, steps: usize) -> Result<Rollout> {
         infos: Vec::new(),
     };
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     for _ in 0..steps {
         let a = random_action(&mut rng, 0.3);
         let info = e.step(&a, &mut obs, &mut terms)?;
@@ -65,7 +66,7 @@ fn zero_residual_action_is_the_baseline_trot() -> Result<()> {
         let mut e = env(mode, TerrainKind::Flat)?;
         e.reset(3)?;
         let mut obs = [0.0f32; OBS_SIZE];
-        let mut terms = [0.0f32; 8];
+        let mut terms = [0.0f32; N_REWARD_TERMS];
         for _ in 0..10 {
             let (q, clamped) = e.targets_for(&[0.0; 12])?;
             assert_eq!(q, e.baseline_targets()?, "{mode:?} at step {}", e.steps());
@@ -83,13 +84,14 @@ fn reward_is_the_sum_of_its_terms_and_the_observation_is_finite() -> Result<()> 
     let r = rollout(&mut e, 11, 15)?;
     assert_eq!(r.obs.len(), 16 * OBS_SIZE);
     for (k, info) in r.infos.iter().enumerate() {
-        let terms: Vec<f32> = r.rewards[9 * k + 1..9 * k + 9]
+        let row = N_REWARD_TERMS + 1;
+        let terms: Vec<f32> = r.rewards[row * k + 1..row * (k + 1)]
             .iter()
             .map(|b| f32::from_bits(*b))
             .collect();
         let sum: f32 = terms.iter().sum();
         assert_eq!(info.reward.to_bits(), sum.to_bits(), "step {k}");
-        assert!(terms[7] > 0.0, "alive while standing");
+        assert!(terms[N_REWARD_TERMS - 1] > 0.0, "alive while standing");
         assert!(!info.terminated && !info.truncated);
         assert!(info.roll.abs() < 0.3 && info.pitch.abs() < 0.3);
     }
@@ -125,7 +127,7 @@ fn the_same_seed_gives_a_bit_identical_rollout() -> Result<()> {
 fn a_corrupted_state_ends_the_episode_as_unstable() -> Result<()> {
     let mut e = env(ActionMode::ResidualFoot, TerrainKind::Flat)?;
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     // A NaN inside the physics step.
     e.reset(1)?;
     e.step(&[0.0; 12], &mut obs, &mut terms)?;
@@ -167,7 +169,7 @@ fn a_non_physics_error_in_a_step_is_returned_not_reported_unstable() -> Result<(
     ] {
         let mut e = env(mode, TerrainKind::Flat)?;
         let mut obs = [0.0f32; OBS_SIZE];
-        let mut terms = [0.0f32; 8];
+        let mut terms = [0.0f32; N_REWARD_TERMS];
         e.reset(1)?;
         e.step(&[0.0; 12], &mut obs, &mut terms)?;
         e.fail_next_step();
@@ -214,7 +216,7 @@ fn each_gait_uses_its_default_command_and_refuses_ranges_beyond_its_limits() -> 
         e.reset(0)?;
         assert_eq!(e.command().vx, vx);
         let mut obs = [0.0f32; OBS_SIZE];
-        let mut terms = [0.0f32; 8];
+        let mut terms = [0.0f32; N_REWARD_TERMS];
         for _ in 0..5 {
             let info = e.step(&[0.0; 12], &mut obs, &mut terms)?;
             assert!(
@@ -242,7 +244,7 @@ fn each_gait_uses_its_default_command_and_refuses_ranges_beyond_its_limits() -> 
 fn bad_arguments_are_errors() -> Result<()> {
     let mut e = env(ActionMode::Joint, TerrainKind::Flat)?;
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     assert!(
         e.step(&[0.0; 12], &mut obs, &mut terms).is_err(),
         "before reset"
@@ -263,7 +265,7 @@ fn truncation_and_falls() -> Result<()> {
     let mut e = Env::new(&m, EnvOptions::default())?;
     e.reset(2)?;
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     let infos: Vec<StepInfo> = (0..3)
         .map(|_| e.step(&[0.0; 12], &mut obs, &mut terms))
         .collect::<Result<_>>()?;
@@ -342,7 +344,7 @@ fn the_heading_hold_steers_the_yaw_rate_command() -> Result<()> {
         assert!(sampled.yaw_rate != 0.0);
         let yaw0 = yaw(e.world().expect("reset").trunk_quaternion());
         let mut obs = [0.0f32; OBS_SIZE];
-        let mut terms = [0.0f32; 8];
+        let mut terms = [0.0f32; N_REWARD_TERMS];
         let mut largest_correction: f64 = 0.0;
         for step in 1..=60u32 {
             e.step(&[0.0; 12], &mut obs, &mut terms)?;

@@ -1,12 +1,13 @@
 //! The task maths: action modes, reward terms, termination, commands and the observation.
 
 use irondog_core::gait::{Command, Gait, Pattern};
+use irondog_core::reward::{N_REWARD_TERMS, REWARD_TABLE, REWARD_TERMS};
 use irondog_core::task::{CommandRanges, OBS_SIZE, obs_offset};
 use irondog_core::{Leg, RobotConfig, RobotModel};
 use irondog_sim::rng::Rng;
 use irondog_sim::task::{
-    ActionMode, Readings, TaskState, baseline_targets, fallen, joint_targets, reward_terms,
-    sample_command, write_observation,
+    ActionMode, FeetAirTime, Readings, TaskState, baseline_targets, fallen, joint_targets,
+    reward_terms, sample_command, write_observation,
 };
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -27,6 +28,9 @@ fn standing_state(height: f64) -> TaskState {
         foot_contact: [true; 4],
         foot_velocity: [Vector3::zeros(); 4],
         ground_height: 0.0,
+        link_contacts: 0,
+        touchdown: [false; 4],
+        air_time: [0.0; 4],
     }
 }
 
@@ -131,7 +135,11 @@ fn rewards_for_a_perfect_stand_and_a_tilted_one() {
     let a = [0.0; 12];
     let terms = reward_terms(&c, &s, &Command::ZERO, &a, &a, 0.2);
     let sc = c.reward.scales.as_array();
-    assert_eq!(terms, [sc[0], sc[1], 0.0, 0.0, 0.0, 0.0, 0.0, sc[7]]);
+    let alive = REWARD_TERMS.len() - 1;
+    assert_eq!(REWARD_TERMS[alive], "reward_alive");
+    let want: [f64; N_REWARD_TERMS] =
+        std::array::from_fn(|i| if i < 2 || i == alive { sc[i] } else { 0.0 });
+    assert_eq!(terms, want);
     let mut tilted = standing_state(0.18);
     tilted.trunk_rotation = UnitQuaternion::from_euler_angles(0.1, -0.2, 0.3);
     tilted.trunk_linvel = Vector3::new(0.1, 0.0, 0.0);
@@ -281,4 +289,80 @@ fn sensors_read_the_state_with_noise_and_bias() {
         mean_roll.abs() <= cfg.roll_pitch_bias + 1e-3,
         "bias {mean_roll}"
     );
+}
+
+#[test]
+fn feet_air_time_counts_a_swing_from_its_last_contact_to_its_touchdown() {
+    let dt = 0.02;
+    let mut air = FeetAirTime::default();
+    // FR stands throughout; FL starts in the air and lands at the fourth step; BR lifts off
+    // after the first step, is in the air for 12 steps and lands; BL never lands.
+    let mut fl_touch = None;
+    let mut br_touch = None;
+    for step in 0..14 {
+        let contact = [true, step >= 3, step == 0 || step >= 13, false];
+        air.update(contact, dt);
+        assert!(
+            !air.touchdown[0],
+            "a foot standing from the reset never touches down"
+        );
+        assert!(!air.touchdown[3]);
+        if air.touchdown[1] {
+            fl_touch = Some((step, air.air_time[1]));
+        }
+        if air.touchdown[2] {
+            br_touch = Some((step, air.air_time[2]));
+        }
+    }
+    let (s, t) = fl_touch.expect("FL touched down");
+    assert_eq!(s, 3);
+    assert!((t - 4.0 * dt).abs() < 1e-12, "{t}");
+    let (s, t) = br_touch.expect("BR touched down");
+    assert_eq!(s, 13);
+    // 12 steps without contact; the first counts as contact (legged_gym's filter of the last
+    // step's contact), the touchdown step counts as air: 12 steps.
+    assert!((t - 12.0 * dt).abs() < 1e-12, "{t}");
+    assert!((air.since_contact[3] - 14.0 * dt).abs() < 1e-12);
+    assert_eq!(air.since_contact[2], 0.0);
+    // A one-step bounce at a landing is not a swing: the filter holds the contact over it.
+    let mut air = FeetAirTime::default();
+    for contact in [true, false, true, true] {
+        air.update([contact; 4], dt);
+        assert_eq!(air.touchdown, [false; 4]);
+    }
+}
+
+#[test]
+fn the_state_feeds_the_air_time_and_collision_terms() {
+    let o = |key: &str, v: f64| (key.to_string(), toml::Value::Float(v));
+    let c = RobotConfig::with_overrides(
+        None,
+        &[
+            o("task.reward.scales.feet_air_time", 2.0),
+            o("task.reward.scales.collision", -0.5),
+        ],
+    )
+    .expect("overrides")
+    .task;
+    let k = |key: &str| {
+        REWARD_TABLE
+            .iter()
+            .position(|t| t.key == key)
+            .expect("a term")
+    };
+    let (fa, co) = (k("feet_air_time"), k("collision"));
+    let mut s = standing_state(0.2);
+    s.link_contacts = 2;
+    s.touchdown = [false, true, true, false];
+    s.air_time = [0.0, 0.3, 0.2, 0.1];
+    let a = [0.0; 12];
+    let t = reward_terms(&c, &s, &Command::new(0.1, 0.0, 0.0), &a, &a, 0.2);
+    assert!(
+        (t[fa] - 2.0 * ((0.3 - 0.25) + (0.2 - 0.25))).abs() < 1e-12,
+        "{}",
+        t[fa]
+    );
+    assert_eq!(t[co], -1.0);
+    let t = reward_terms(&c, &s, &Command::new(0.0, 0.0, 0.3), &a, &a, 0.2);
+    assert_eq!(t[fa], 0.0, "a turn on the spot is not a move");
 }

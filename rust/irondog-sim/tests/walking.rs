@@ -12,6 +12,7 @@ use irondog_core::RobotModel;
 use irondog_core::config::EngineKind;
 use irondog_core::task::OBS_SIZE;
 use irondog_sim::Physics;
+use irondog_sim::env::N_REWARD_TERMS;
 use irondog_sim::rng::Rng;
 use irondog_sim::{Env, EnvOptions, Result, World, WorldParams};
 
@@ -75,7 +76,7 @@ fn episode(env: &mut Env, seed: u64, max_steps: u32) -> Result<Episode> {
     let (dir_x, dir_y) = (heading.cos(), heading.sin());
     let dt = env.dt();
     let mut obs = [0.0f32; OBS_SIZE];
-    let mut terms = [0.0f32; 8];
+    let mut terms = [0.0f32; N_REWARD_TERMS];
     let action = env.baseline_action()?;
     let mut out = Episode {
         seed,

@@ -95,6 +95,12 @@ pub struct RewardConfig {
     pub tracking_sigma: f64,
     /// Width σ_ω of the yaw-rate tracking kernel (rad/s). Default 0.3.
     pub yaw_tracking_sigma: f64,
+    /// `reward_feet_air_time`'s target air time (s): a touchdown earns its air time minus
+    /// this. Default 0.25, the trot's swing (`gait.trot.period` 0.5 s × (1 − duty 0.5)).
+    pub feet_air_time_target: f64,
+    /// `reward_feet_air_time` is zero while the commanded speed |(vx, vy)| is below this
+    /// (m/s). Default 0.02 (legged_gym's 0.1 m/s scaled to the trot's 0.05–0.2 m/s commands).
+    pub feet_air_time_min_command: f64,
     /// The term weights.
     pub scales: RewardScales,
 }
@@ -203,6 +209,23 @@ pub struct TerrainConfig {
     pub tilt_amplitude: f64,
     /// `tilt`: the period of the roll and pitch schedule (s). Default 8.0.
     pub tilt_period: f64,
+    /// `rough`: the terrain curriculum (legged_gym's terrain levels) instead of a fresh
+    /// heightfield of `rough_amplitude` per episode. Level l's ground is a heightfield of
+    /// amplitude `rough_amplitude · l / (curriculum_levels − 1)` (level 0 flat), one per level,
+    /// built once; at each reset an env moves up a level if it walked farther along its command
+    /// than `curriculum_up` times the commanded distance of the episode that ended, down a level
+    /// if less than `curriculum_down` times it. Default false.
+    pub curriculum: bool,
+    /// The curriculum's number of levels (1). Default 10; from 2 to 100.
+    pub curriculum_levels: u32,
+    /// The level every env starts at (1). Default 0 (flat); below `curriculum_levels`.
+    pub curriculum_start: u32,
+    /// Up a level when the distance walked along the command is above this fraction of the
+    /// commanded distance (|v_cmd| times the full episode, `max_episode_steps · control_dt`)
+    /// (1). Default 0.8.
+    pub curriculum_up: f64,
+    /// Down a level when it is below this fraction (1). Default 0.5; at most `curriculum_up`.
+    pub curriculum_down: f64,
 }
 
 /// Per-episode domain randomization (the `[task.randomization]` table), seeded per env. The
@@ -332,6 +355,18 @@ impl TaskConfig {
             "task.reward.yaw_tracking_sigma",
             self.reward.yaw_tracking_sigma,
         )?;
+        check_value(
+            "task.reward.feet_air_time_target",
+            self.reward.feet_air_time_target,
+            self.reward.feet_air_time_target >= 0.0,
+            "a finite number >= 0 (s)",
+        )?;
+        check_value(
+            "task.reward.feet_air_time_min_command",
+            self.reward.feet_air_time_min_command,
+            self.reward.feet_air_time_min_command >= 0.0,
+            "a finite number >= 0 (m/s)",
+        )?;
         let sn = &self.sensors;
         for (key, v) in [
             ("roll_pitch_noise", sn.roll_pitch_noise),
@@ -378,6 +413,36 @@ impl TaskConfig {
             "a number in [0, 0.5) (rad)",
         )?;
         check_positive("task.terrain.tilt_period", t.tilt_period)?;
+        check_value(
+            "task.terrain.curriculum_levels",
+            f64::from(t.curriculum_levels),
+            (2..=100).contains(&t.curriculum_levels),
+            "a whole number in [2, 100]",
+        )?;
+        check_value(
+            "task.terrain.curriculum_start",
+            f64::from(t.curriculum_start),
+            t.curriculum_start < t.curriculum_levels,
+            &format!(
+                "a level below task.terrain.curriculum_levels = {}",
+                t.curriculum_levels
+            ),
+        )?;
+        check_value(
+            "task.terrain.curriculum_up",
+            t.curriculum_up,
+            t.curriculum_up > 0.0,
+            "a finite number > 0 (fraction)",
+        )?;
+        check_value(
+            "task.terrain.curriculum_down",
+            t.curriculum_down,
+            (0.0..=t.curriculum_up).contains(&t.curriculum_down),
+            &format!(
+                "a number in [0, task.terrain.curriculum_up = {}] (fraction)",
+                t.curriculum_up
+            ),
+        )?;
         let r = &self.randomization;
         check_value(
             "task.randomization.friction",

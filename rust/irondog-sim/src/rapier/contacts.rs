@@ -105,6 +105,27 @@ impl RobotWorld {
         }
     }
 
+    /// How many colliders other than the feet (the trunk box, the femur and tibia bars, one per
+    /// link) touch the ground: a contact point of theirs within [`CONTACT_TOLERANCE`] of the
+    /// ground collider, from the narrow phase of the last physics step.
+    pub fn link_contacts(&self) -> u32 {
+        let tol = CONTACT_TOLERANCE as f32;
+        let g = self.ground_collider;
+        let touching = self.narrow_phase.contact_pairs_with(g).filter(|pair| {
+            let other = if pair.collider1 == g {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            !self.feet.contains(&other)
+                && pair
+                    .manifolds()
+                    .iter()
+                    .any(|m| m.points.iter().any(|p| p.dist <= tol))
+        });
+        touching.count() as u32
+    }
+
     /// Which feet touch the ground, leg order: a contact point of the foot sphere within
     /// [`CONTACT_TOLERANCE`] of the ground, from the narrow phase of the last physics step.
     pub fn foot_contacts(&self) -> [bool; 4] {

@@ -242,6 +242,15 @@ impl Physics for TreeWorld {
         self.stepper.contacts().gap.map(|g| g <= CONTACT_TOLERANCE)
     }
 
+    fn link_contacts(&self) -> u32 {
+        self.stepper
+            .contacts()
+            .link_contact
+            .iter()
+            .map(|&c| u32::from(c))
+            .sum()
+    }
+
     fn foot_velocities(&self) -> [[f64; 3]; 4] {
         self.kinematics()
             .foot_velocities(self.stepper.model())
