@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 export VIRTUAL_ENV := $(abspath $(VENV))
 export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 
-.PHONY: all venv build main demo test lint rust-test py-test plots clean
+.PHONY: all venv build main rough demo test lint rust-test py-test plots clean
 
 all: test
 
@@ -33,6 +33,22 @@ main: build
 	$(PY) train/evaluate.py --policy trot --episodes 128 --json $(OUT)/eval_trot.json --plots $(OUT)/trot
 	$(PY) train/train.py --run-dir $(RUN) --json $(OUT)/train.json
 	$(PY) train/evaluate.py --policy $(RUN) --compare trot --episodes 128 --json $(OUT)/compare.json --plots $(OUT)/compare
+
+# Issue 13's rough-ground scenario (train/hyperparams/rough.yml): train it (ROUGH_TRAIN_ARGS adds
+# train.py flags, e.g. --total-timesteps 20000 for a smoke run), then evaluate it against the
+# baseline trot on 128 seeded episodes (seeds 1,000,000 on, away from the training seeds) of the
+# scenario at its full ±4 cm with the pushes: the curriculum off, so every episode is at the last
+# level; then the same on flat ground without pushes (the tracking check). Results go to
+# $(ROUGH_RUN) and $(ROUGH_OUT).
+ROUGH_RUN ?= runs/rough-$(RUN_STAMP)
+ROUGH_OUT ?= out/rough
+ROUGH_TRAIN_ARGS ?=
+ROUGH_EPISODES ?= 128
+rough: build
+	mkdir -p $(ROUGH_OUT)
+	$(PY) train/train.py --hyperparams train/hyperparams/rough.yml --run-dir $(ROUGH_RUN) --json $(ROUGH_OUT)/train.json $(ROUGH_TRAIN_ARGS)
+	$(PY) train/evaluate.py --policy $(ROUGH_RUN) --compare trot --episodes $(ROUGH_EPISODES) --config-override task.terrain.curriculum=false --json $(ROUGH_OUT)/compare_rough.json --plots $(ROUGH_OUT)/rough
+	$(PY) train/evaluate.py --policy $(ROUGH_RUN) --compare trot --episodes $(ROUGH_EPISODES) --terrain flat --config-override task.randomization.push_rate=0 --json $(ROUGH_OUT)/compare_flat.json --plots $(ROUGH_OUT)/flat
 
 # The robot's maths: the mass table, the six-bar diagram and the gait plots.
 demo: build

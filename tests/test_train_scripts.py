@@ -127,6 +127,8 @@ def test_train_writes_the_run_folder(trained_run: Path) -> None:
     assert [int(r["timesteps"]) for r in rows] == [256, 512]
     assert math.isfinite(float(rows[-1]["ep_rew_mean"]))
     assert float(rows[-1]["fall_fraction"]) == float(rows[-1]["unstable_fraction"]) == 0.0
+    # Flat ground: level 0 at every step (the column is the mean of info["terrain_level"]).
+    assert {float(r["terrain_level_mean"]) for r in rows} == {0.0}
     assert 0.0 < float(rows[0]["wall_time_s"]) < float(rows[-1]["wall_time_s"])
     assert "task.reward.scales.energy=-2e-3" in (trained_run / "cmd.txt").read_text()
     summary = json.loads((trained_run.parent / "train.json").read_text())
@@ -766,3 +768,21 @@ def test_evaluate_writes_the_json_before_the_video(tmp_path: Path) -> None:
     assert data["servo_export"]["rows"] == 5 and servo.is_file()
     assert (plots / "roll_pitch.png").is_file()
     assert "video" not in data
+
+
+def test_the_rough_scenario_resolves_to_issue_13s_settings() -> None:
+    p = train.plan(train.Args(hyperparams=TRAIN / "hyperparams" / "rough.yml", num_envs=2))
+    kw = p.env_kwargs
+    assert kw["terrain"] == "rough" and kw["action_mode"] == "residual_foot"
+    c = kw["config"]
+    assert c["task.terrain.rough_amplitude"] == 0.04 and c["task.terrain.curriculum"] is True
+    assert c["task.randomization.push_velocity"] == 0.5 and c["task.randomization.push_rate"] > 0
+    assert c["task.commands.vx"] == [0.05, 0.2] and c["task.commands.yaw_rate"] == [-0.3, 0.3]
+    assert c["task.randomization.payload"] == 0.5 and c["task.randomization.latency"] == [0, 2]
+    assert c["task.reward.scales.feet_air_time"] > 0 > c["task.reward.scales.collision"]
+    tracking = c["task.reward.scales.tracking_lin_vel"]
+    assert tracking > c["task.reward.scales.alive"], "velocity tracking dominates"
+    # The layout of ppo.yml: the same hyperparameter keys.
+    ppo = common.load_hyperparams(common.DEFAULT_HYPERPARAMS, common.DEFAULT_ENV_ID)
+    rough = common.load_hyperparams(TRAIN / "hyperparams" / "rough.yml", common.DEFAULT_ENV_ID)
+    assert set(rough) == set(ppo)

@@ -11,9 +11,10 @@ episodes of a policy run together in one native batch.
 Metrics per policy: forward speed, distance, falls per episode, velocity-tracking RMS errors,
 roll/pitch ranges, energy, cost of transport and return. ``--plots DIR`` draws roll and pitch vs
 time against the paper's real-robot range (Fig. 22), a foot's trajectory against the Bezier
-reference and, for a run, the learning curve. ``--video PATH`` renders the first policy's first
-episode (:class:`VideoRecorder`, ``irondog.render``) and ``--export-servo CSV`` writes its 50 Hz
-servo command stream (:class:`ServoLog`, ``irondog.hardware``). The optional dependencies these
+reference and, for a run, the learning curve and its mean terrain level over training (when its
+learning_curve.csv has that column). ``--video PATH`` renders the first policy's first episode
+(:class:`VideoRecorder`, ``irondog.render``) and ``--export-servo CSV`` writes its 50 Hz servo
+command stream (:class:`ServoLog`, ``irondog.hardware``). The optional dependencies these
 need are checked before the rollout; ``--json`` is written as soon as the metrics are known, then
 the servo stream, the plots and last the video (the JSON updated with each entry).
 
@@ -596,6 +597,46 @@ def plot_learning_curve(run_dir: Path, path: Path) -> None:
     plt.close(fig)
 
 
+def curve_terrain_levels(run_dir: Path) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """The timesteps and mean terrain levels of a run's learning_curve.csv rows that have one
+    (a run trained before the column existed, or an RLlib run, has none)."""
+    import csv
+
+    with (run_dir / "learning_curve.csv").open(newline="", encoding="utf-8") as f:
+        rows = list(csv.DictReader(f))
+    pairs = [
+        (float(r["timesteps"]), float(r["terrain_level_mean"]))
+        for r in rows
+        if r.get("timesteps") and r.get("terrain_level_mean")
+    ]
+    pairs = [(t, v) for t, v in pairs if math.isfinite(v)]
+    return np.array([t for t, _ in pairs]), np.array([v for _, v in pairs])
+
+
+def plot_terrain_level(run_dir: Path, path: Path) -> bool:
+    """The mean terrain level vs timesteps (``terrain_level_mean`` of learning_curve.csv);
+    False, and no file, when the run has no such column."""
+    steps, levels = curve_terrain_levels(run_dir)
+    if len(steps) == 0:
+        return False
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(steps, levels, color="C2")
+    ax.set_xlabel("timesteps")
+    ax.set_ylabel("mean terrain level")
+    ax.set_ylim(bottom=0)
+    ax.set_title(f"{run_dir.name}: terrain curriculum")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
+
+
 @dataclass
 class Args:
     """Evaluate the trot baseline or a trained run on seeded episodes."""
@@ -788,6 +829,7 @@ def main(args: Args) -> dict[str, Any]:
             if s != "trot":
                 run = _run_dir(Path(s))
                 plot_learning_curve(run, args.plots / f"learning_curve_{run.name}.png")
+                plot_terrain_level(run, args.plots / f"terrain_level_{run.name}.png")
     if video is not None and args.video is not None:
         from irondog.render import write_video
 

@@ -1,10 +1,12 @@
 """Train a PPO residual policy on Iron Dog Mini's trot (``irondog.sb3.IronDogVecEnv`` +
 ``VecNormalize``), with hyperparameters from ``train/hyperparams/ppo.yml``.
 
-``python train/train.py`` trains the default scenario of ppo.yml. A run folder holds
+``python train/train.py`` trains the default scenario of ppo.yml; ``--hyperparams
+train/hyperparams/rough.yml`` the rough-ground scenario (``make rough``). A run folder holds
 ``config.yml`` (hyperparameters, env kwargs, seed and checkpoint frequency), ``args.yml``,
 ``cmd.txt``, ``model.zip``, ``vecnormalize.pkl``, ``seed_state.yml``, ``learning_curve.csv``
-(timesteps, ep_rew_mean, fall and unstable fractions, wall time, …), ``checkpoints/`` and the
+(timesteps, ep_rew_mean, fall and unstable fractions, wall time, mean terrain level, …),
+``checkpoints/`` and the
 TensorBoard logs in ``tb/``. Every argument is checked, the envs and the model built, before the
 run folder is created.
 
@@ -61,10 +63,13 @@ CURVE_FIELDS = (
     "fall_fraction",
     "unstable_fraction",
     "wall_time_s",
+    "terrain_level_mean",
 )
 """Columns of ``learning_curve.csv``. ``fall_fraction`` and ``unstable_fraction`` are over the
 episodes that ended in the rollout: those ended by a fall (terminated, not by the time limit or
-an unstable simulation) and those ended by an unstable simulation (``info["sim_unstable"]``)."""
+an unstable simulation) and those ended by an unstable simulation (``info["sim_unstable"]``).
+``terrain_level_mean`` is ``info["terrain_level"]`` averaged over the rollout's env steps (the
+terrain curriculum's level, docs/envs.md; constant without the curriculum)."""
 
 ACTIVATIONS = ("tanh", "relu", "elu")
 """The ``policy_kwargs.activation_fn`` names ppo.yml may use (torch.nn.Tanh, ReLU, ELU)."""
@@ -184,6 +189,8 @@ def curve_logger(path: Path, start_wall: float, wall_offset: float) -> BaseCallb
             self._falls = 0
             self._unstable = 0
             self._episodes = 0
+            self._level_sum = 0.0
+            self._level_steps = 0
 
         def _on_training_start(self) -> None:
             if not path.exists():
@@ -192,6 +199,9 @@ def curve_logger(path: Path, start_wall: float, wall_offset: float) -> BaseCallb
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
+                if "terrain_level" in info:
+                    self._level_sum += info["terrain_level"]
+                    self._level_steps += 1
                 end = episode_end(info)
                 self._episodes += end is not None
                 self._falls += end == "fall"
@@ -205,12 +215,16 @@ def curve_logger(path: Path, start_wall: float, wall_offset: float) -> BaseCallb
             n = self._episodes
             falls = self._falls / n if n else float("nan")
             unstable = self._unstable / n if n else float("nan")
-            self._falls = self._unstable = self._episodes = 0
+            steps = self._level_steps
+            level = self._level_sum / steps if steps else float("nan")
+            self._falls = self._unstable = self._episodes = self._level_steps = 0
+            self._level_sum = 0.0
             wall = wall_offset + time.time() - start_wall
             self.logger.record("rollout/fall_fraction", falls)
             self.logger.record("rollout/unstable_fraction", unstable)
+            self.logger.record("rollout/terrain_level_mean", level)
             with path.open("a", newline="", encoding="utf-8") as f:
-                row = [self.num_timesteps, rew, length, falls, unstable, round(wall, 3)]
+                row = [self.num_timesteps, rew, length, falls, unstable, round(wall, 3), level]
                 csv.writer(f).writerow(row)
 
     return CurveLogger()
@@ -517,6 +531,7 @@ def main(args: Args) -> dict[str, Any]:
         "ep_rew_mean": float(np.mean([e["r"] for e in buf])) if buf else float("nan"),
         "ep_len_mean": float(np.mean([e["l"] for e in buf])) if buf else float("nan"),
         "curve_rows": len(rows),
+        "terrain_level_mean": rows[-1]["terrain_level_mean"] if rows else float("nan"),
         "n_envs": n_envs,
         "seed": p.seed,
         "session": p.session,
