@@ -288,7 +288,11 @@ fn truncation_and_falls() -> Result<()> {
         assert!(!info.sim_unstable);
         if info.terminated {
             fell = true;
-            assert_eq!(terms[7], 0.0, "no alive bonus for the fall");
+            let alive = irondog_core::reward::REWARD_TERMS
+                .iter()
+                .position(|t| *t == "reward_alive")
+                .expect("the alive bonus");
+            assert_eq!(terms[alive], 0.0, "no alive bonus for the fall");
             break;
         }
     }
