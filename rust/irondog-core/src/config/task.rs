@@ -210,9 +210,9 @@ pub struct TerrainConfig {
     /// `tilt`: the period of the roll and pitch schedule (s). Default 8.0.
     pub tilt_period: f64,
     /// `rough`: the terrain curriculum (legged_gym's terrain levels) instead of a fresh
-    /// heightfield of `rough_amplitude` per episode. Level l's ground is a heightfield of
-    /// amplitude `rough_amplitude · l / (curriculum_levels − 1)` (level 0 flat), one per level,
-    /// built once; at each reset an env moves up a level if it walked farther along its command
+    /// heightfield of `rough_amplitude` per episode. Level l's ground is one of a few seeded
+    /// heightfields of amplitude `rough_amplitude · l / (curriculum_levels − 1)` (level 0 flat),
+    /// built once per batch; at each reset an env moves up a level if it walked farther along its command
     /// than `curriculum_up` times the commanded distance of the episode that ended, down a level
     /// if less than `curriculum_down` times it. Default false.
     pub curriculum: bool,
