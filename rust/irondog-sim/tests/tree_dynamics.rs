@@ -337,6 +337,67 @@ fn ltdl_reproduces_the_mass_matrix() {
     }
 }
 
+/// The two halves of a solve (`Ltdl::half_solve`, `Ltdl::finish`), the contact solve's
+/// Delassus path: finish(half_solve(b)) = M⁻¹·b, and half_solve(b)ᵀ·D⁻¹·half_solve(c) =
+/// bᵀ·M⁻¹·c, on the fast path (the tree's λ) and the general one (a chain), with a leg's
+/// right-hand side keeping the other legs' entries zero.
+#[test]
+fn the_half_solves_give_the_inverse_and_the_delassus_entries() {
+    let (robot, t) = tree(Some(J), G);
+    let chain: [Option<usize>; NV] = std::array::from_fn(|i| i.checked_sub(1));
+    let mut rng = Rng::new(11);
+    for _ in 0..10 {
+        let (q, _) = random_state(&robot, &mut rng);
+        let Ok(m) = mass_matrix_at(&t, &q) else {
+            panic!("mass matrix");
+        };
+        let Some(inv) = to_na(&m).try_inverse() else {
+            panic!("M is invertible");
+        };
+        for parent in [t.dof_parent, chain] {
+            // A dense M is a valid (chain) λ; the tree's M fits its own λ.
+            let Ok(f) = Ltdl::factor(&m, &parent) else {
+                panic!("factor");
+            };
+            // b on the trunk and leg 2 only, c on the trunk and leg 0 only.
+            let mut b = [0.0; NV];
+            let mut c = [0.0; NV];
+            for k in 0..6 {
+                b[k] = 2.0 * rng.uniform() - 1.0;
+                c[k] = 2.0 * rng.uniform() - 1.0;
+            }
+            for k in 0..3 {
+                b[12 + k] = 2.0 * rng.uniform() - 1.0;
+                c[6 + k] = 2.0 * rng.uniform() - 1.0;
+            }
+            let (yb, yc) = (f.half_solve(&b), f.half_solve(&c));
+            if parent == t.dof_parent {
+                for k in [6, 7, 8, 9, 10, 11, 15, 16, 17] {
+                    assert_eq!(yb[k], 0.0, "entry {k}");
+                }
+            }
+            let x = f.finish(&yb);
+            let full = f.solve(&b);
+            let dense = inv * nalgebra::SVector::<f64, NV>::from_column_slice(&b);
+            for k in 0..NV {
+                assert!((x[k] - dense[k]).abs() < 1e-9 * dense.amax(), "x[{k}]");
+                assert!(
+                    (x[k] - full[k]).abs()
+                        < 1e-12 * full.iter().fold(0.0_f64, |a, v| a.max(v.abs()))
+                );
+            }
+            let inner: f64 = (0..NV).map(|k| yb[k] * f.inverse_d()[k] * yc[k]).sum();
+            let cv = nalgebra::SVector::<f64, NV>::from_column_slice(&c);
+            let bv = nalgebra::SVector::<f64, NV>::from_column_slice(&b);
+            let expected = bv.dot(&(inv * cv));
+            assert!(
+                (inner - expected).abs() < 1e-9 * expected.abs().max(1e-3),
+                "{inner} vs {expected}"
+            );
+        }
+    }
+}
+
 #[test]
 fn aba_equals_the_ltdl_and_dense_solves() {
     for armature in [None, Some(J)] {

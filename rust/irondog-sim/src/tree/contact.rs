@@ -426,14 +426,20 @@ pub fn body_point_jacobian_row(
     p: &Vec3,
     dir: &Vec3,
 ) -> GenVec {
-    let mut row = [0.0; NV];
+    project(&body_point_jacobian(model, kin, body, p), dir)
+}
+
+/// The columns of the world-velocity Jacobian of point `p` fixed to body `body`: column k is
+/// ṗ per unit of DoF k (zero for the DoFs not between the body and the trunk).
+fn body_point_jacobian(model: &TreeModel, kin: &Kinematics, body: usize, p: &Vec3) -> [Vec3; NV] {
+    let mut cols = [Vec3::zeros(); NV];
     let r0 = kin.rot[0];
     let rel = p - kin.pos[0];
     for k in 0..3 {
         let e = r0.column(k).into_owned();
         // ṗ = R·v_b + (R·ω_b) × (p − p₀).
-        row[k] = dir.dot(&e);
-        row[3 + k] = dir.dot(&e.cross(&rel));
+        cols[k] = e;
+        cols[3 + k] = e.cross(&rel);
     }
     if body > 0 {
         let leg = (body - 1) / 3;
@@ -441,10 +447,15 @@ pub fn body_point_jacobian_row(
             let b = j + 1;
             // The joint axis is the same in the parent and the child frame.
             let axis = kin.rot[b] * model.joint_axis[j];
-            row[BASE_DOFS + j] = dir.dot(&axis.cross(&(p - kin.pos[b])));
+            cols[BASE_DOFS + j] = axis.cross(&(p - kin.pos[b]));
         }
     }
-    row
+    cols
+}
+
+/// The Jacobian columns projected on `dir`: a row of J.
+fn project(cols: &[Vec3; NV], dir: &Vec3) -> GenVec {
+    std::array::from_fn(|k| dir.dot(&cols[k]))
 }
 
 /// One contact of a solve.
@@ -724,22 +735,27 @@ impl ContactSolver {
         };
         // The free contact velocities J·v* − d·v_s, with the normal rows' position bias added.
         let mut w = [0.0; MAX_ROWS];
-        // The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit) and the
-        // columns of M⁻¹·Jᵀ.
+        // The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit), the
+        // columns of L⁻ᵀ·Jᵀ (M = Lᵀ·D·L, so A = (L⁻ᵀ·Jᵀ)ᵀ·D⁻¹·(L⁻ᵀ·Jᵀ)) and each row's leg: a
+        // column is zero on the other legs' DoFs (None: on every leg's, a trunk row).
         let Scratch {
             jac,
-            minv_jt,
+            half,
             delassus,
             newton,
         } = scratch;
+        let mut row_leg = [None; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
             let nrm = pt.at.normal;
             let (t1, t2) = tangents(&nrm);
             let vs = self.ground.surface_velocity(&pt.at.point);
+            let cols = body_point_jacobian(model, kin, pt.body, &pt.at.point);
+            let leg = pt.body.checked_sub(1).map(|b| b / 3);
             for (k, d) in [nrm, t1, t2].iter().enumerate() {
                 let r = 3 * i + k;
-                jac[r] = body_point_jacobian_row(model, kin, pt.body, &pt.at.point, d);
-                minv_jt[r] = factors.solve(&jac[r]);
+                jac[r] = project(&cols, d);
+                half[r] = factors.half_solve(&jac[r]);
+                row_leg[r] = leg;
                 w[r] = dot(&jac[r], v) - d.dot(&vs);
             }
             if !soft {
@@ -760,15 +776,34 @@ impl ContactSolver {
             let r = 3 * n + l;
             jac[r] = [0.0; NV];
             jac[r][BASE_DOFS + j] = sign;
-            minv_jt[r] = factors.solve(&jac[r]);
+            half[r] = factors.half_solve(&jac[r]);
+            row_leg[r] = Some(j / 3);
             w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
         // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored; row-major with the stride of
-        // the solve's rows.
+        // the solve's rows. Two rows share the trunk's DoFs, and a leg's if both are on it.
         let a = &mut *delassus;
+        let inv_d = factors.inverse_d();
+        if !factors.is_floating_legs() {
+            row_leg = [None; MAX_ROWS];
+        }
         for r in 0..rows {
+            let hr = &half[r];
+            let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
             for c in r..rows {
-                let x = dot(&jac[r], &minv_jt[c]);
+                let hc = &half[c];
+                let mut x = 0.0;
+                let dofs = match (row_leg[r], row_leg[c]) {
+                    (Some(lr), Some(lc)) if lr != lc => 0..0,
+                    (Some(l), Some(_)) => BASE_DOFS + 3 * l..BASE_DOFS + 3 * l + 3,
+                    // A trunk row's column is zero on the legs (floating legs), or no row's
+                    // support is known (any other λ: every DoF).
+                    _ if factors.is_floating_legs() => 0..0,
+                    _ => BASE_DOFS..NV,
+                };
+                for k in (0..BASE_DOFS).chain(dofs) {
+                    x += scaled[k] * hc[k];
+                }
                 a[r * rows + c] = x;
                 a[c * rows + r] = x;
             }
@@ -870,11 +905,18 @@ impl ContactSolver {
             }
             guess = now;
         }
+        // v += M⁻¹·Jᵀ·λ = L⁻¹·D⁻¹·(L⁻ᵀ·Jᵀ·λ).
+        let mut y = [0.0; NV];
         for r in 0..rows {
-            let col = &minv_jt[r];
-            for (x, m) in v.iter_mut().zip(col) {
-                *x += m * lambda[r];
+            if lambda[r] != 0.0 {
+                for (x, h) in y.iter_mut().zip(&half[r]) {
+                    *x += h * lambda[r];
+                }
             }
+        }
+        let dv = factors.finish(&y);
+        for (x, d) in v.iter_mut().zip(&dv) {
+            *x += d;
         }
         self.warm_active = [false; SLOTS];
         for (i, pt) in points[..n].iter().enumerate() {
@@ -908,12 +950,12 @@ impl ContactSolver {
     }
 }
 
-/// A solve's large work arrays (J, M⁻¹·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
+/// A solve's large work arrays (J, L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
 /// one set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
 /// writes every entry it reads.
 struct Scratch {
     jac: [GenVec; MAX_ROWS],
-    minv_jt: [GenVec; MAX_ROWS],
+    half: [GenVec; MAX_ROWS],
     delassus: [f64; MAX_ROWS * MAX_ROWS],
     newton: [f64; MAX_ROWS * MAX_ROWS],
 }
@@ -922,7 +964,7 @@ thread_local! {
     static SCRATCH: RefCell<Scratch> = const {
         RefCell::new(Scratch {
             jac: [[0.0; NV]; MAX_ROWS],
-            minv_jt: [[0.0; NV]; MAX_ROWS],
+            half: [[0.0; NV]; MAX_ROWS],
             delassus: [0.0; MAX_ROWS * MAX_ROWS],
             newton: [0.0; MAX_ROWS * MAX_ROWS],
         })

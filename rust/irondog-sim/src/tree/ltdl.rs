@@ -94,6 +94,99 @@ impl Ltdl {
         x
     }
 
+    /// y = L⁻ᵀ·b, the first half of a solve: M⁻¹·b = L⁻¹·D⁻¹·y ([`Ltdl::finish`]), and
+    /// bᵀ·M⁻¹·c = yᵀ·D⁻¹·z for z = L⁻ᵀ·c ([`Ltdl::inverse_d`]). With λ = [`FLOATING_LEGS`] a
+    /// leg whose three entries of b are zero is skipped: its entries of y stay zero (y has the
+    /// support of b and its ancestors).
+    pub fn half_solve(&self, b: &GenVec) -> GenVec {
+        let mut x = *b;
+        if self.floating_legs {
+            const T: usize = BASE_DOFS;
+            let l = &self.l;
+            for leg in 0..4 {
+                let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
+                if x[c] == 0.0 && x[f] == 0.0 && x[k] == 0.0 {
+                    continue;
+                }
+                let xk = x[k];
+                x[f] -= l[k][f] * xk;
+                let xf = x[f];
+                x[c] -= l[k][c] * xk + l[f][c] * xf;
+                let xc = x[c];
+                let (lk, lf, lc) = (&l[k], &l[f], &l[c]);
+                for j in 0..T {
+                    x[j] -= lk[j] * xk + lf[j] * xf + lc[j] * xc;
+                }
+            }
+            for i in (1..T).rev() {
+                let xi = x[i];
+                let li = &l[i];
+                for j in 0..i {
+                    x[j] -= li[j] * xi;
+                }
+            }
+            return x;
+        }
+        for i in (0..NV).rev() {
+            let mut j = self.parent[i];
+            while let Some(jj) = j {
+                x[jj] -= self.l[i][jj] * x[i];
+                j = self.parent[jj];
+            }
+        }
+        x
+    }
+
+    /// x = L⁻¹·D⁻¹·y, the second half of a solve (see [`Ltdl::half_solve`]).
+    pub fn finish(&self, y: &GenVec) -> GenVec {
+        let mut x: GenVec = std::array::from_fn(|i| y[i] * self.inv_d[i]);
+        if self.floating_legs {
+            const T: usize = BASE_DOFS;
+            let l = &self.l;
+            for i in 1..T {
+                let li = &l[i];
+                let mut s = 0.0;
+                for j in 0..i {
+                    s += li[j] * x[j];
+                }
+                x[i] -= s;
+            }
+            let base: [f64; T] = std::array::from_fn(|j| x[j]);
+            for leg in 0..4 {
+                let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
+                let (mut sc, mut sf, mut sk) = (0.0, 0.0, 0.0);
+                for j in 0..T {
+                    sc += l[c][j] * base[j];
+                    sf += l[f][j] * base[j];
+                    sk += l[k][j] * base[j];
+                }
+                x[c] -= sc;
+                x[f] -= sf + l[f][c] * x[c];
+                x[k] -= sk + l[k][c] * x[c] + l[k][f] * x[f];
+            }
+            return x;
+        }
+        for i in 0..NV {
+            let mut j = self.parent[i];
+            while let Some(jj) = j {
+                x[i] -= self.l[i][jj] * x[jj];
+                j = self.parent[jj];
+            }
+        }
+        x
+    }
+
+    /// 1/D, the diagonal of D⁻¹.
+    pub fn inverse_d(&self) -> &GenVec {
+        &self.inv_d
+    }
+
+    /// Whether the factors follow λ = [`FLOATING_LEGS`], where [`Ltdl::half_solve`] keeps a
+    /// right-hand side's legs apart.
+    pub fn is_floating_legs(&self) -> bool {
+        self.floating_legs
+    }
+
     /// [`Ltdl::solve`] for λ = [`FLOATING_LEGS`]: every row's ancestors are known, so the loops
     /// have fixed bounds. Leg l's coxa, femur and knee are DoFs c, c + 1, c + 2 (c = 6 + 3·l),
     /// with ancestors (5, …, 0), (c, 5, …, 0) and (c + 1, c, 5, …, 0).
