@@ -3,6 +3,7 @@ validation test it runs in both engines."""
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import subprocess
@@ -177,13 +178,14 @@ def test_quick_validation_and_mujoco_comparison(quick: dict[str, Any]) -> None:
     for engine in ENGINES:
         loop = val[engine]["open_loop_convergence"]["rows"]
         for v, lad in zip(quick["validated_dt"], val[engine]["ladders"], strict=True):
-            passed = [
-                r["dt"]
+            oks = [
+                bool(r["stand_trot_ok"] and c["converged"])
                 for r, c in zip(lad["results"], loop, strict=True)
-                if r["stand_trot_ok"] and c["converged"]
             ]
+            running = itertools.accumulate(oks, min)
+            prefix = [r["dt"] for r, ok in zip(lad["results"], running, strict=True) if ok]
             assert v[f"{engine}_open_loop"] == lad["largest_validated_dt_open_loop"]
-            assert lad["largest_validated_dt_open_loop"] == (max(passed) if passed else None)
+            assert lad["largest_validated_dt_open_loop"] == (prefix[-1] if prefix else None)
     for r in vs:
         if r["ratio"] is not None:
             assert r["ratio"] == pytest.approx(
@@ -326,6 +328,10 @@ def test_convergence_table_is_relative_to_the_first_rung() -> None:
         [benchmark.with_convergence({"dt": d, "ok": True}, table) for d in (0.001, 0.002, 0.005)],
     )
     assert lad["largest_validated_dt"] == 0.002
+    # A rung that passes above a failing one is not validated.
+    assert benchmark.largest_passing_prefix([0.001, 0.002, 0.004], [True, False, True]) == 0.001
+    assert benchmark.largest_passing_prefix([0.001, 0.002], [False, True]) is None
+    assert benchmark.largest_passing_prefix([0.001, 0.002], [True, True]) == 0.002
 
 
 def test_irondog_seeded_distances_match_the_rust_test() -> None:

@@ -37,6 +37,9 @@ What is measured, all in one run:
      same command (vx = 0.2 m/s, no heading hold), each from the spawn with seeded uniform joint
      offsets of the same 0.02 rad (``mujoco_reference.seeded_replays``).
 
+  An engine's *largest validated dt* is the largest rung that passes with every rung below it
+  passing too (:func:`largest_passing_prefix`; before 2026-12-17 the largest passing rung).
+
   Stand and trot are checked after every control step (20 ms), what the batch can observe
   (``mujoco_reference.validate_control_rate``). irondog runs them through ``BatchSim`` in
   ``joint`` mode (the standing pose as the action; the trot replays ``baseline_actions()``) with
@@ -484,12 +487,25 @@ def with_convergence(result: dict[str, Any], conv: dict[str, Any]) -> dict[str, 
     }
 
 
+def largest_passing_prefix(dts: list[float], oks: list[bool]) -> float | None:
+    """The largest dt of an increasing ladder such that it and every rung below it pass (None
+    if the first fails): a rung that passes above a failing one is not validated."""
+    best = None
+    for dt, ok in zip(dts, oks, strict=True):
+        if not ok:
+            break
+        best = dt
+    return best
+
+
 def ladder_result(settle: float, results: list[dict[str, Any]]) -> dict[str, Any]:
-    """One settle's ladder: its results and the largest dt whose result is ``ok``."""
-    passed = [r["dt"] for r in results if r["ok"]]
+    """One settle's ladder: its results and the largest dt whose result, and every smaller
+    rung's, is ``ok``."""
     return {
         "settle_s": settle,
-        "largest_validated_dt": max(passed) if passed else None,
+        "largest_validated_dt": largest_passing_prefix(
+            [r["dt"] for r in results], [bool(r["ok"]) for r in results]
+        ),
         "results": results,
     }
 
@@ -526,12 +542,13 @@ def validate_engine(args: Args, physics: str | None) -> dict[str, Any]:
         lad = ladder_result(settle, [with_convergence(r, conv) for r in raw])
         # The largest dt that also passes MuJoCo's open-loop test (MuJoCo: its own).
         loop = out.get("open_loop_convergence", conv)["rows"]
-        passed = [
-            r["dt"]
-            for r, c in zip(lad["results"], loop, strict=True)
-            if r["stand_trot_ok"] and c["converged"]
-        ]
-        lad["largest_validated_dt_open_loop"] = max(passed) if passed else None
+        lad["largest_validated_dt_open_loop"] = largest_passing_prefix(
+            [r["dt"] for r in lad["results"]],
+            [
+                bool(r["stand_trot_ok"] and c["converged"])
+                for r, c in zip(lad["results"], loop, strict=True)
+            ],
+        )
         ladders.append(lad)
     return {"ladders": ladders, **out}
 
