@@ -27,7 +27,15 @@ from gymnasium import spaces
 
 import irondog
 from irondog import _native
-from irondog.envs import ACTION_MODES, PHYSICS_ENGINES, TERRAINS, env_robot, episode_limit
+from irondog.envs import (
+    ACTION_MODES,
+    INFO_KEYS,
+    PHYSICS_ENGINES,
+    REWARD_INFO_KEYS,
+    TERRAINS,
+    env_robot,
+    episode_limit,
+)
 from irondog.errors import ArgumentError
 from irondog.extras import extra_hint
 from irondog.robot import ConfigArg, Robot
@@ -35,15 +43,7 @@ from irondog.robot import ConfigArg, Robot
 with extra_hint("train", "irondog.sb3"):
     from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
-INFO_SCALARS = (
-    "sim_unstable",
-    "x_velocity",
-    "distance",
-    "roll",
-    "pitch",
-    "clamped_legs",
-    "terrain_level",
-)
+INFO_SCALARS = tuple(k for k in INFO_KEYS if k not in REWARD_INFO_KEYS)
 """The per-step values put in every info dict, besides ``reward/<term>``: floats, and
 ``clamped_legs`` and ``terrain_level`` ints (the legs whose targets were clamped and the
 episode's terrain level, as the Gymnasium env's info)."""

@@ -66,32 +66,9 @@ impl Ltdl {
         })
     }
 
-    /// Solve M·x = b.
+    /// Solve M·x = b: [`Ltdl::finish`] of [`Ltdl::half_solve`].
     pub fn solve(&self, b: &GenVec) -> GenVec {
-        if self.floating_legs {
-            return self.solve_floating_legs(b);
-        }
-        let mut x = *b;
-        // Lᵀ·y = b.
-        for i in (0..NV).rev() {
-            let mut j = self.parent[i];
-            while let Some(jj) = j {
-                x[jj] -= self.l[i][jj] * x[i];
-                j = self.parent[jj];
-            }
-        }
-        for (i, xi) in x.iter_mut().enumerate() {
-            *xi /= self.l[i][i];
-        }
-        // L·x = y.
-        for i in 0..NV {
-            let mut j = self.parent[i];
-            while let Some(jj) = j {
-                x[i] -= self.l[i][jj] * x[jj];
-                j = self.parent[jj];
-            }
-        }
-        x
+        self.finish(&self.half_solve(b))
     }
 
     /// y = L⁻ᵀ·b, the first half of a solve: M⁻¹·b = L⁻¹·D⁻¹·y ([`Ltdl::finish`]), and
@@ -185,61 +162,6 @@ impl Ltdl {
     /// right-hand side's legs apart.
     pub fn is_floating_legs(&self) -> bool {
         self.floating_legs
-    }
-
-    /// [`Ltdl::solve`] for λ = [`FLOATING_LEGS`]: every row's ancestors are known, so the loops
-    /// have fixed bounds. Leg l's coxa, femur and knee are DoFs c, c + 1, c + 2 (c = 6 + 3·l),
-    /// with ancestors (5, …, 0), (c, 5, …, 0) and (c + 1, c, 5, …, 0).
-    fn solve_floating_legs(&self, b: &GenVec) -> GenVec {
-        const T: usize = BASE_DOFS;
-        let l = &self.l;
-        let mut x = *b;
-        // Lᵀ·y = b: each row, from the last, pushes its value to its ancestors.
-        for leg in 0..4 {
-            let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
-            let xk = x[k];
-            x[f] -= l[k][f] * xk;
-            let xf = x[f];
-            x[c] -= l[k][c] * xk + l[f][c] * xf;
-            let xc = x[c];
-            let (lk, lf, lc) = (&l[k], &l[f], &l[c]);
-            for j in 0..T {
-                x[j] -= lk[j] * xk + lf[j] * xf + lc[j] * xc;
-            }
-        }
-        for i in (1..T).rev() {
-            let xi = x[i];
-            let li = &l[i];
-            for j in 0..i {
-                x[j] -= li[j] * xi;
-            }
-        }
-        for (xi, d) in x.iter_mut().zip(&self.inv_d) {
-            *xi *= d;
-        }
-        // L·x = y: each row, from the first, takes its ancestors' values.
-        for i in 1..T {
-            let li = &l[i];
-            let mut s = 0.0;
-            for j in 0..i {
-                s += li[j] * x[j];
-            }
-            x[i] -= s;
-        }
-        let base: [f64; T] = std::array::from_fn(|j| x[j]);
-        for leg in 0..4 {
-            let (c, f, k) = (T + 3 * leg, T + 3 * leg + 1, T + 3 * leg + 2);
-            let (mut sc, mut sf, mut sk) = (0.0, 0.0, 0.0);
-            for j in 0..T {
-                sc += l[c][j] * base[j];
-                sf += l[f][j] * base[j];
-                sk += l[k][j] * base[j];
-            }
-            x[c] -= sc;
-            x[f] -= sf + l[f][c] * x[c];
-            x[k] -= sk + l[k][c] * x[c] + l[k][f] * x[f];
-        }
-        x
     }
 }
 
