@@ -21,8 +21,8 @@ use crate::randomize::{self, Episode};
 use crate::rng::Rng;
 use crate::sensors::Sensors;
 use crate::task::{
-    self, ActionMode, FeetAirTime, TaskState, fallen_at, joint_targets, reward_terms_at,
-    roll_pitch_yaw, sample_command, write_observation,
+    self, ActionMode, FeetAirTime, TaskState, fallen_at, heading_velocity, joint_targets,
+    reward_terms_at, roll_pitch_yaw, sample_command, write_observation,
 };
 use crate::terrain::{Heightfield, TerrainKind, TerrainLevels};
 
@@ -685,9 +685,7 @@ fn along_command(cmd: &Command, s: &TaskState, yaw: f64) -> f64 {
     if speed == 0.0 {
         return 0.0;
     }
-    let (sy, cy) = yaw.sin_cos();
-    let v = s.trunk_linvel;
-    let (vx, vy) = (cy * v.x + sy * v.y, -sy * v.x + cy * v.y);
+    let [vx, vy] = heading_velocity(s, yaw);
     (vx * cmd.vx + vy * cmd.vy) / speed
 }
 

@@ -214,6 +214,14 @@ pub fn reward_terms(
     reward_terms_at(cfg, s, &rpy, cmd, action, prev_action, standing_height)
 }
 
+/// The trunk's (x, y) velocity in the heading frame (the world turned by −`yaw`), as the
+/// command is given (m/s).
+pub(crate) fn heading_velocity(s: &TaskState, yaw: f64) -> [f64; 2] {
+    let (sy, cy) = yaw.sin_cos();
+    let v = s.trunk_linvel;
+    [cy * v.x + sy * v.y, -sy * v.x + cy * v.y]
+}
+
 /// [`reward_terms`] with the trunk's roll, pitch and yaw of `s` already computed.
 pub(crate) fn reward_terms_at(
     cfg: &TaskConfig,
@@ -225,11 +233,8 @@ pub(crate) fn reward_terms_at(
     standing_height: f64,
 ) -> [f64; N_REWARD_TERMS] {
     let [roll, pitch, yaw] = *rpy;
-    // Velocity in the heading frame (yaw removed), as the command is given.
-    let (sy, cy) = yaw.sin_cos();
-    let v = s.trunk_linvel;
     let inputs = RewardInputs {
-        lin_vel: [cy * v.x + sy * v.y, -sy * v.x + cy * v.y],
+        lin_vel: heading_velocity(s, yaw),
         yaw_rate: s.trunk_angvel.z,
         command: *cmd,
         roll,

@@ -784,22 +784,21 @@ impl ContactSolver {
         // the solve's rows. Two rows share the trunk's DoFs, and a leg's if both are on it.
         let a = &mut *delassus;
         let inv_d = factors.inverse_d();
-        if !factors.is_floating_legs() {
-            row_leg = [None; MAX_ROWS];
-        }
+        let sparse = factors.is_floating_legs();
         for r in 0..rows {
             let hr = &half[r];
             let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
             for c in r..rows {
                 let hc = &half[c];
                 let mut x = 0.0;
-                let dofs = match (row_leg[r], row_leg[c]) {
-                    (Some(lr), Some(lc)) if lr != lc => 0..0,
-                    (Some(l), Some(_)) => BASE_DOFS + 3 * l..BASE_DOFS + 3 * l + 3,
-                    // A trunk row's column is zero on the legs (floating legs), or no row's
-                    // support is known (any other λ: every DoF).
-                    _ if factors.is_floating_legs() => 0..0,
-                    _ => BASE_DOFS..NV,
+                let dofs = match (sparse, row_leg[r], row_leg[c]) {
+                    // Any other λ: no row's support is known, every DoF.
+                    (false, ..) => BASE_DOFS..NV,
+                    (true, Some(lr), Some(lc)) if lr == lc => {
+                        BASE_DOFS + 3 * lr..BASE_DOFS + 3 * lr + 3
+                    }
+                    // Different legs, or a trunk row (its column is zero on the legs).
+                    _ => 0..0,
                 };
                 for k in (0..BASE_DOFS).chain(dofs) {
                     x += scaled[k] * hc[k];
