@@ -10,10 +10,12 @@ export PATH := $(VIRTUAL_ENV)/bin:$(PATH)
 all: test
 
 # A venv with the build, test and lint tools (requirements-dev.txt); re-made when that changes.
+# Without pip's cache: torch's CUDA wheel alone is 5.4 GB, and a cached copy would double the
+# disk a fresh install needs.
 $(VENV)/.installed: requirements-dev.txt
 	test -x $(PY) || python3 -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -r requirements-dev.txt
+	$(PY) -m pip install -q --no-cache-dir --upgrade pip
+	$(PY) -m pip install -q --no-cache-dir -r requirements-dev.txt
 	touch $@
 
 venv: $(VENV)/.installed
