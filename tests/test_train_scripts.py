@@ -224,6 +224,8 @@ def test_evaluate_both_policies(trained_run: Path, tmp_path: Path) -> None:
         ):
             assert math.isfinite(metrics[key]), key
         assert metrics["episodes"] == 2
+        # ppo.yml's commands: vx from 0.05 to 0.2 m/s (float32 in the batch).
+        assert 0.05 - 1e-6 <= metrics["mean_command_vx"] <= 0.2 + 1e-6
         assert metrics["mean_episode_length"] <= 30
         assert metrics["mean_energy"] > 0
     assert data["scenario"]["config"]["task.max_episode_steps"] == 30

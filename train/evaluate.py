@@ -75,6 +75,7 @@ TRACE_LEG = "FR"
 METRIC_KEYS = (
     "episodes",
     "mean_forward_speed",
+    "mean_command_vx",
     "mean_distance",
     "mean_heading_change_deg",
     "falls_per_episode",
@@ -95,6 +96,7 @@ METRIC_KEYS = (
 METRIC_DOCS = {
     "episodes": "seeded episodes",
     "mean_forward_speed": "mean trunk velocity along its heading over the steps alive (m/s)",
+    "mean_command_vx": "mean commanded vx over the same steps (m/s): mean_forward_speed's target",
     "mean_distance": "trunk displacement along the start heading (world x) at the end (m)",
     "mean_heading_change_deg": "mean |yaw at the end − yaw at the start| (deg)",
     "falls_per_episode": "episodes ended by a fall (terminated, not by time or instability)",
@@ -455,6 +457,7 @@ def summarize(r: Rollout) -> dict[str, float]:
     return {
         "episodes": float(len(r.lengths)),
         "mean_forward_speed": float((vx * act).sum() / n_alive.sum()),
+        "mean_command_vx": float((cmd[:, :, 0] * act).sum() / n_alive.sum()),
         "mean_distance": mean_dist,
         "mean_heading_change_deg": float(turn.mean()),
         "falls_per_episode": float(r.fell.mean()),
