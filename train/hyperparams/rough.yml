@@ -27,9 +27,9 @@
 # femurs or tibias with the ground cost 1 each per step; orientation, energy (the torque
 # penalty: Σ|τ·ω|), action rate, foot slip and height keep the shipped scales, written out here.
 #
-# The budget: 6 M steps, estimated at 17-19 min on the 2-core machine from a smoke run's
-# 6 147 env steps/s at level 0 and the sim's speed at ±4 cm (train/README.md, "The rough
-# scenario"), inside issue 13's 30 min; not yet measured as a whole run.
+# The budget: 6 M steps, inside issue 13's 30 min: the first full run trained them in 959 s
+# (6 256 env steps/s) on the 2-core machine; the run and the tuning runs after it are in
+# train/README.md, "The rough scenario".
 irondog/Trot-v0:
   n_envs: 16
   n_timesteps: 6000000
