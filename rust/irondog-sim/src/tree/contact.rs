@@ -735,11 +735,10 @@ impl ContactSolver {
         };
         // The free contact velocities J·v* − d·v_s, with the normal rows' position bias added.
         let mut w = [0.0; MAX_ROWS];
-        // The rows of J (normal, t₁, t₂ per contact in solve order, then one per limit), the
-        // columns of L⁻ᵀ·Jᵀ (M = Lᵀ·D·L, so A = (L⁻ᵀ·Jᵀ)ᵀ·D⁻¹·(L⁻ᵀ·Jᵀ)) and each row's leg: a
-        // column is zero on the other legs' DoFs (None: on every leg's, a trunk row).
+        // For each row of J (normal, t₁, t₂ per contact in solve order, then one per limit), its
+        // column of L⁻ᵀ·Jᵀ (M = Lᵀ·D·L, so A = (L⁻ᵀ·Jᵀ)ᵀ·D⁻¹·(L⁻ᵀ·Jᵀ)) and its leg: a column is
+        // zero on the other legs' DoFs (None: on every leg's, a trunk row).
         let Scratch {
-            jac,
             half,
             delassus,
             newton,
@@ -753,10 +752,10 @@ impl ContactSolver {
             let leg = pt.body.checked_sub(1).map(|b| b / 3);
             for (k, d) in [nrm, t1, t2].iter().enumerate() {
                 let r = 3 * i + k;
-                jac[r] = project(&cols, d);
-                half[r] = factors.half_solve(&jac[r]);
+                let row = project(&cols, d);
+                half[r] = factors.half_solve(&row);
                 row_leg[r] = leg;
-                w[r] = dot(&jac[r], v) - d.dot(&vs);
+                w[r] = dot(&row, v) - d.dot(&vs);
             }
             if !soft {
                 w[3 * i] += bias(pt.at.gap);
@@ -774,9 +773,9 @@ impl ContactSolver {
         }
         for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
             let r = 3 * n + l;
-            jac[r] = [0.0; NV];
-            jac[r][BASE_DOFS + j] = sign;
-            half[r] = factors.half_solve(&jac[r]);
+            let mut row = [0.0; NV];
+            row[BASE_DOFS + j] = sign;
+            half[r] = factors.half_solve(&row);
             row_leg[r] = Some(j / 3);
             w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
@@ -949,11 +948,10 @@ impl ContactSolver {
     }
 }
 
-/// A solve's large work arrays (J, L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
+/// A solve's large work arrays (L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
 /// one set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
 /// writes every entry it reads.
 struct Scratch {
-    jac: [GenVec; MAX_ROWS],
     half: [GenVec; MAX_ROWS],
     delassus: [f64; MAX_ROWS * MAX_ROWS],
     newton: [f64; MAX_ROWS * MAX_ROWS],
@@ -962,7 +960,6 @@ struct Scratch {
 thread_local! {
     static SCRATCH: RefCell<Scratch> = const {
         RefCell::new(Scratch {
-            jac: [[0.0; NV]; MAX_ROWS],
             half: [[0.0; NV]; MAX_ROWS],
             delassus: [0.0; MAX_ROWS * MAX_ROWS],
             newton: [0.0; MAX_ROWS * MAX_ROWS],
