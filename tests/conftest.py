@@ -28,3 +28,37 @@ def run_main_onnx(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("export") / "policy.onnx"
     export.main(export.Args(run=RUN_MAIN, onnx=path, samples=16))
     return path
+
+
+@pytest.fixture(scope="session")
+def stacked_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A 1,024-step train/train.py run on flat ground with ``frame_stack`` 3 (its policy sees
+    its last 3 observations), for the frame-stacking tests of tests/test_export.py and
+    tests/test_deploy.py."""
+    sys.path.insert(0, str(REPO / "train"))
+    import train
+
+    run = tmp_path_factory.mktemp("stacked") / "run"
+    train.main(
+        train.Args(
+            total_timesteps=1024,
+            num_envs=4,
+            run_dir=run,
+            hyperparam=("frame_stack=3", "n_steps=128", "batch_size=128"),
+            checkpoint_freq=0,
+            progress_bar=False,
+            tensorboard=False,
+        )
+    )
+    return run
+
+
+@pytest.fixture(scope="session")
+def stacked_onnx(stacked_run: Path, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """:func:`stacked_run` exported by train/export.py."""
+    sys.path.insert(0, str(REPO / "train"))
+    import export
+
+    path = tmp_path_factory.mktemp("export_stacked") / "policy.onnx"
+    export.main(export.Args(run=stacked_run, onnx=path, samples=16))
+    return path

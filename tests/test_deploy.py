@@ -79,6 +79,7 @@ class ControllerPolicy:
     action_mode: str = "residual_foot"
     controllers: list[Controller] = field(default_factory=list)
     obs_diff: float = 0.0
+    input_diff: float = 0.0
     action_diff: float = 0.0
     target_diff: float = 0.0
     pulse_diff: int = 0
@@ -89,21 +90,27 @@ class ControllerPolicy:
         policy = load_policy(self.path)
         self.controllers = [Controller(policy, command=self.command) for _ in range(self.n)]
 
+    def reset(self, num_envs: int) -> None:
+        for c in self.controllers:
+            c.reset()
+        self.sb3.reset(num_envs)
+
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
         actions = []
-        for c, o in zip(self.controllers, obs, strict=True):
+        x = self.sb3.policy_input(obs)
+        for c, o, xi in zip(self.controllers, obs, x, strict=True):
             c.step(*sensors(o))
             assert c.last is not None
             self.obs_diff = max(self.obs_diff, float(np.abs(c.last.observation - o).max()))
+            self.input_diff = max(self.input_diff, float(np.abs(c.last.policy_input - xi).max()))
             actions.append(c.last.action)
         out = np.stack(actions)
-        sb3 = export.sb3_actions(self.sb3, obs)
+        sb3 = export.sb3_actions(self.sb3, x)
         self.action_diff = max(self.action_diff, float(np.abs(out - sb3).max()))
         return out
 
     def on_reset(self, sim: _native.BatchSim) -> None:
-        for c in self.controllers:
-            c.reset()
+        pass
 
     def on_action(self, sim: _native.BatchSim, step: int, actions: npt.NDArray[np.float32]) -> None:
         pass
@@ -175,6 +182,7 @@ def test_the_controller_rebuilds_the_sims_observation_exactly(walks: list[dict[s
     for w in walks:
         assert w["ctrl"].steps == STEPS
         assert w["ctrl"].obs_diff == 0.0
+        assert w["ctrl"].input_diff == 0.0
 
 
 def test_onnx_gives_sb3s_actions_on_the_loops_observations(walks: list[dict[str, Any]]) -> None:
@@ -207,6 +215,40 @@ def test_it_walks_as_the_sb3_policy(walks: list[dict[str, Any]]) -> None:
         ratio = got.distance.mean() / ref.distance.mean()
         assert abs(ratio - 1.0) < 0.08, (ratio, got.distance, ref.distance)
         np.testing.assert_allclose(got.distance, ref.distance, rtol=0.25)
+
+
+def test_a_frame_stacked_policy_sees_what_it_saw_in_training(
+    stacked_run: Path, stacked_onnx: Path
+) -> None:
+    """With a frame_stack 3 policy the controller stacks its own observations as
+    train/evaluate.py's RunPolicy stacks the sim's (VecFrameStack's order, zeros before the
+    first step), and onnxruntime gives SB3's actions on them."""
+    import torch
+
+    torch.set_num_threads(1)
+    command = COMMANDS[0]
+    kw = common.scenario_kwargs(common.read_yaml(stacked_run / "config.yml")["env_kwargs"])
+    config = dict(kw["config"])
+    config["task.commands.vx"] = [command[0], command[0]]
+    config["task.commands.yaw_rate"] = [command[2], command[2]]
+    config["task.max_episode_steps"] = 40
+    sb3 = evaluate.RunPolicy(stacked_run)
+    ctrl = ControllerPolicy(stacked_onnx, command, sb3, 4)
+    evaluate.rollout(
+        ctrl, irondog.make_robot(config), episodes=4, seed=321, terrain="flat", observers=[ctrl]
+    )
+    assert ctrl.steps == 40 and ctrl.obs_diff == 0.0 and ctrl.input_diff == 0.0
+    assert ctrl.action_diff <= 1e-5
+    first = ctrl.controllers[0]
+    assert first.last is not None and first.last.policy_input.shape == (3 * _native.OBS_SIZE,)
+    # A reset forgets the older frames: the next input is two zero frames and the observation.
+    first.reset()
+    imu = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 9.81])
+    first.step(imu, np.array(irondog.make_robot().standing_q()), np.zeros(12))
+    assert first.last is not None
+    x = first.last.policy_input
+    assert (x[: 2 * _native.OBS_SIZE] == 0.0).all()
+    np.testing.assert_array_equal(x[2 * _native.OBS_SIZE :], first.last.observation)
 
 
 def test_the_pulses_alone_walk_the_robot(run_main_onnx: Path, walks: list[dict[str, Any]]) -> None:

@@ -17,6 +17,7 @@ import pytest
 import irondog
 from irondog import _native
 from irondog.deploy import METADATA_KEYS, load_policy
+from irondog.errors import ArgumentError
 
 REPO = Path(__file__).resolve().parents[1]
 RUN = REPO / "results" / "run_main"
@@ -89,6 +90,21 @@ def test_metadata_describes_the_run(run_main_onnx: Path) -> None:
     assert (inp.name, out.name) == ("observation", "action")
     dims = [d.dim_value or d.dim_param for d in inp.type.tensor_type.shape.dim]
     assert isinstance(dims[0], str) and dims[1] == 55
+
+
+def test_a_frame_stacked_run_takes_its_stacked_input(stacked_run: Path, stacked_onnx: Path) -> None:
+    """A run trained with frame_stack 3: the file's input is 3 observations (165 floats), its
+    metadata says so, and onnxruntime gives SB3's actions on 1,000 stacked inputs."""
+    policy = load_policy(stacked_onnx)
+    assert policy.frame_stack == 3 and policy.input_size == 3 * _native.OBS_SIZE
+    assert policy.metadata["observation_size"] == str(_native.OBS_SIZE)
+    sb3 = evaluate.RunPolicy(stacked_run)
+    assert sb3.frame_stack == 3 and sb3.vecnorm.obs_rms.mean.shape == (3 * _native.OBS_SIZE,)
+    x = export.check_observations(sb3, 1000, seed=9)
+    assert x.shape == (1000, 3 * _native.OBS_SIZE)
+    np.testing.assert_allclose(policy(x), export.sb3_actions(sb3, x), rtol=0.0, atol=1e-5)
+    with pytest.raises(ArgumentError, match=r"obs: expected shape \(batch, 165\) or \(165,\)"):
+        policy(np.zeros(_native.OBS_SIZE, dtype=np.float32))
 
 
 def test_a_checkpoint_exports_with_its_own_vecnormalize(tmp_path: Path) -> None:

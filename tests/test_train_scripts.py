@@ -340,6 +340,9 @@ class _ConstantPolicy:
     action_mode: str
     name: str = "constant"
 
+    def reset(self, num_envs: int) -> None:
+        pass
+
     def act(self, obs: npt.NDArray[np.float32], sim: Any) -> npt.NDArray[np.float32]:
         return np.tile(self.action, (obs.shape[0], 1))
 
@@ -584,6 +587,10 @@ def test_yaml_reads_scientific_notation_as_numbers(tmp_path: Path) -> None:
         (
             {"hyperparam": ("n_steps=64.5",)},
             "hyperparams.n_steps: expected an integer ≥ 1, got 64.5",
+        ),
+        (
+            {"hyperparam": ("frame_stack=0",)},
+            "hyperparams.frame_stack: expected an integer ≥ 1, got 0",
         ),
         ({"hyperparam": ("gamma_=0.9",)}, "hyperparam: expected a key among"),
         ({"config_override": ("task.nope=1",)}, "task.nope"),

@@ -54,6 +54,7 @@ import irondog
 from irondog import _native
 from irondog.gait import foot_targets
 from irondog.hardware import export_servo_csv
+from irondog.history import ObsStack
 from irondog.kinematics import leg_fk
 from irondog.robot import Robot
 
@@ -115,10 +116,15 @@ METRIC_DOCS = {
 
 
 class Policy(Protocol):
-    """Maps the batch's raw (N, 55) observations to (N, 12) actions."""
+    """Maps the batch's raw (N, 55) observations to (N, 12) actions; :meth:`reset` starts a new
+    batch of episodes (a frame-stacked run forgets its older frames)."""
 
     name: str
     action_mode: str
+
+    def reset(self, num_envs: int) -> None:
+        """Called after the batch of ``num_envs`` envs is reset, before the first ``act``."""
+        ...
 
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
         """The actions for the next step."""
@@ -154,6 +160,9 @@ class TrotPolicy:
     action_mode: str = "residual_foot"
     name: str = "trot"
 
+    def reset(self, num_envs: int) -> None:
+        """Nothing to forget: the trot is open-loop."""
+
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
         """The baseline actions."""
         return sim.baseline_actions()
@@ -163,14 +172,20 @@ class TrotPolicy:
 class RunPolicy:
     """A train/train.py run folder (its model.zip and vecnormalize.pkl) or one of its checkpoints
     (``RUN/checkpoints/model_<k>_steps.zip`` with ``model_vecnormalize_<k>_steps.pkl``); the
-    normalization is frozen."""
+    normalization is frozen. A run with ``frame_stack`` k > 1 acts on its last k observations
+    (:class:`irondog.history.ObsStack`, as SB3's ``VecFrameStack`` stacked them in training):
+    :meth:`reset` starts them, and an ``act`` without a reset of that batch size starts them too.
+    """
 
     path: Path
     deterministic: bool = True
     name: str = ""
     action_mode: str = ""
+    frame_stack: int = 1
     model: Any = field(default=None, repr=False)
     vecnorm: Any = field(default=None, repr=False)
+    history: ObsStack | None = field(default=None, repr=False)
+    _fresh: bool = field(default=True, repr=False)
 
     def __post_init__(self) -> None:
         model_path, norm_path, run = _run_files(self.path)
@@ -178,6 +193,7 @@ class RunPolicy:
 
         saved = read_yaml(run / "config.yml")
         self.action_mode = str(saved["env_kwargs"].get("action_mode", "residual_foot"))
+        self.frame_stack = int(saved["hyperparams"].get("frame_stack", 1))
         self.name = self.name or (run.name if model_path.parent == run else model_path.stem)
         self.model = PPO.load(str(model_path), device="cpu")
         with norm_path.open("rb") as f:
@@ -185,9 +201,27 @@ class RunPolicy:
         self.vecnorm.training = False
         self.vecnorm.norm_reward = False
 
+    def reset(self, num_envs: int) -> None:
+        """Start new episodes: the next ``act`` puts zeros in the older frames."""
+        self.history = ObsStack(num_envs, self.frame_stack, _native.OBS_SIZE)
+        self._fresh = True
+
+    def policy_input(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """The raw input of the next step for observations (N, OBS_SIZE): ``obs`` itself, or
+        with ``frame_stack`` > 1 the last frames stacked (N, frame_stack · OBS_SIZE)."""
+        if self.frame_stack == 1:
+            return obs
+        if self.history is None or self.history.num_envs != len(obs):
+            self.reset(len(obs))
+        assert self.history is not None
+        fresh, self._fresh = self._fresh, False
+        return self.history.reset(obs) if fresh else self.history.push(obs)
+
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
-        """The model's actions on the normalized observations, clipped to [-1, 1]."""
-        x = self.vecnorm.normalize_obs(obs) if self.vecnorm is not None else obs
+        """The model's actions on the normalized inputs (:meth:`policy_input`), clipped to
+        [-1, 1]."""
+        x = self.policy_input(obs)
+        x = self.vecnorm.normalize_obs(x) if self.vecnorm is not None else x
         action, _ = self.model.predict(x, deterministic=self.deterministic)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)
 
@@ -392,6 +426,7 @@ def rollout(
     rec = Recorder(dt=sim.control_dt)
     watchers: list[StepObserver] = [rec, *observers]
     obs = sim.reset(seed).copy()
+    policy.reset(episodes)
     for w in watchers:
         w.on_reset(sim)
     active = np.ones(episodes, dtype=bool)

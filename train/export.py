@@ -2,7 +2,9 @@
 
 ``python train/export.py RUN --onnx policy.onnx`` reads a run folder (``model.zip``,
 ``vecnormalize.pkl``, ``config.yml``) or one of its checkpoints, as train/evaluate.py finds them,
-and writes one graph from the raw observation (batch, 55) float32 to the action (batch, 12):
+and writes one graph from the raw observation (batch, 55) float32 to the action (batch, 12); a
+run trained with ``frame_stack`` k > 1 takes its last k observations stacked, oldest first
+(batch, k·55; :class:`irondog.history.ObsStack`):
 
 1. VecNormalize's observation normalisation, folded in exactly as ``normalize_obs`` computes it:
    ``(obs - mean) / sqrt(var + epsilon)`` in float64, clipped to ±``clip_obs``, then float32;
@@ -11,12 +13,12 @@ and writes one graph from the raw observation (batch, 55) float32 to the action 
 3. clipped to the action space's bounds ([-1, 1]), as SB3's ``predict`` clips a Box action.
 
 The metadata (``irondog.deploy.METADATA_KEYS``) records the observation layout and size, the
-action mode, the control step, the irondog version and the run's scenario. The exporter is
-torch's ``torch.onnx.export(dynamo=True)`` (it needs onnxscript): the legacy TorchScript
-exporter (``dynamo=False``) is deprecated since torch 2.9 and warns. The written file is then
-checked: onnxruntime's actions against SB3's deterministic actions on ``--samples`` random
-observations (around the VecNormalize mean, ±3 standard deviations and beyond the clip);
-farther apart than ``--atol`` is an error.
+frame stack, the action mode, the control step, the irondog version and the run's scenario.
+The exporter is torch's ``torch.onnx.export(dynamo=True)`` (it needs onnxscript): the legacy
+TorchScript exporter (``dynamo=False``) is deprecated since torch 2.9 and warns. The written
+file is then checked: onnxruntime's actions against SB3's deterministic actions on
+``--samples`` random inputs (around the VecNormalize mean, ±3 standard deviations and beyond
+the clip); farther apart than ``--atol`` is an error.
 """
 
 from __future__ import annotations
@@ -71,10 +73,18 @@ def sb3_actions(policy: RunPolicy, obs: npt.NDArray[np.float32]) -> npt.NDArray[
     return np.asarray(action, dtype=np.float32)
 
 
-def _normalisation(vecnorm: Any) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
-    """(mean, sqrt(var + epsilon), clip_obs) of a VecNormalize; identity if it does not
+def _input_size(policy: RunPolicy) -> int:
+    """The policy's input length: ``frame_stack`` · OBS_SIZE."""
+    return policy.frame_stack * _native.OBS_SIZE
+
+
+def _normalisation(
+    policy: RunPolicy,
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
+    """(mean, sqrt(var + epsilon), clip_obs) of a run's VecNormalize; identity if it does not
     normalize observations."""
-    n = _native.OBS_SIZE
+    vecnorm = policy.vecnorm
+    n = _input_size(policy)
     if not vecnorm.norm_obs:
         return np.zeros(n), np.ones(n), float("inf")
     mean = np.asarray(vecnorm.obs_rms.mean, dtype=np.float64)
@@ -101,6 +111,7 @@ def metadata(policy: RunPolicy, scenario: dict[str, Any]) -> dict[str, str]:
     return {
         "irondog_version": irondog.__version__,
         "observation_size": str(_native.OBS_SIZE),
+        "frame_stack": str(policy.frame_stack),
         "observation_layout": json.dumps([list(f) for f in irondog.OBS_LAYOUT]),
         "action_size": str(sim.action_size),
         "action_mode": policy.action_mode,
@@ -131,7 +142,7 @@ def export(policy: RunPolicy, path: Path, props: dict[str, str]) -> None:
         )
     if sb3.squash_output:
         raise ValueError("run: expected a policy without squash_output (PPO's default), got one")
-    mean, std, clip = _normalisation(policy.vecnorm)
+    mean, std, clip = _normalisation(policy)
 
     class Deterministic(torch.nn.Module):
         mean: torch.Tensor
@@ -158,7 +169,7 @@ def export(policy: RunPolicy, path: Path, props: dict[str, str]) -> None:
             return torch.clamp(self.actor.action_net(latent), self.low, self.high)
 
     module = Deterministic().eval()
-    example = (torch.zeros(2, _native.OBS_SIZE, dtype=torch.float32),)
+    example = (torch.zeros(2, _input_size(policy), dtype=torch.float32),)
     batch = torch.export.Dim("batch", min=1)
     # The exporter logs one line per torchvision op it cannot register; none is used here.
     registration = logging.getLogger("torch.onnx._internal.exporter._registration")
@@ -190,7 +201,7 @@ def export(policy: RunPolicy, path: Path, props: dict[str, str]) -> None:
 def check_observations(policy: RunPolicy, samples: int, seed: int) -> npt.NDArray[np.float32]:
     """``samples`` random raw observations: the VecNormalize mean plus 3 standard deviations
     times a standard normal draw, so some fall beyond the clip."""
-    mean, std, _ = _normalisation(policy.vecnorm)
+    mean, std, _ = _normalisation(policy)
     rng = np.random.default_rng(seed)
     return (mean + 3.0 * std * rng.standard_normal((samples, mean.size))).astype(np.float32)
 
@@ -236,7 +247,7 @@ def main(args: Args) -> dict[str, Any]:
         "onnx": str(args.onnx),
         "bytes": args.onnx.stat().st_size,
         "opset": OPSET,
-        "input": {"name": "observation", "shape": ["batch", _native.OBS_SIZE]},
+        "input": {"name": "observation", "shape": ["batch", _input_size(policy)]},
         "output": {"name": "action", "shape": ["batch", int(props["action_size"])]},
         "metadata": {
             **{k: v for k, v in props.items() if k not in ("observation_layout", "scenario")},

@@ -74,8 +74,11 @@ terrain curriculum's level, docs/envs.md; constant without the curriculum)."""
 ACTIVATIONS = ("tanh", "relu", "elu")
 """The ``policy_kwargs.activation_fn`` names ppo.yml may use (torch.nn.Tanh, ReLU, ELU)."""
 
-INT_KEYS = ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs")
-"""Hyperparameters that are integers ≥ 1."""
+INT_KEYS = ("n_envs", "n_timesteps", "n_steps", "batch_size", "n_epochs", "frame_stack")
+"""Hyperparameters that are integers ≥ 1. ``frame_stack`` (default 1, rl-baselines3-zoo's key)
+stacks that many consecutive observations, the newest last, as the policy's input (SB3's
+``VecFrameStack`` under ``VecNormalize``; :class:`irondog.history.ObsStack` does the same in
+train/evaluate.py and on the robot)."""
 
 FLOAT_KEYS = (
     "gamma",
@@ -89,10 +92,20 @@ FLOAT_KEYS = (
 )
 """Hyperparameters that are numbers (``target_kl`` may also be null)."""
 
-PPO_KEYS = tuple(k for k in (*INT_KEYS, *FLOAT_KEYS) if k not in ("n_envs", "n_timesteps"))
+PPO_KEYS = tuple(
+    k for k in (*INT_KEYS, *FLOAT_KEYS) if k not in ("n_envs", "n_timesteps", "frame_stack")
+)
 """The ppo.yml keys passed to ``stable_baselines3.PPO`` as they are."""
 
-HYPERPARAM_KEYS = (*PPO_KEYS, "n_envs", "n_timesteps", "policy", "policy_kwargs", "normalize")
+HYPERPARAM_KEYS = (
+    *PPO_KEYS,
+    "n_envs",
+    "n_timesteps",
+    "frame_stack",
+    "policy",
+    "policy_kwargs",
+    "normalize",
+)
 
 DEFAULT_CHECKPOINT_FREQ = 100_000
 """``--checkpoint-freq``'s default for a new run."""
@@ -419,10 +432,11 @@ def plan(args: Args) -> Plan:
 
 
 def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
-    """The envs (IronDogVecEnv in VecNormalize) and the model, new or loaded for a resume."""
+    """The envs (IronDogVecEnv, in VecFrameStack with ``frame_stack`` > 1, in VecNormalize) and
+    the model, new or loaded for a resume."""
     import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import VecNormalize
+    from stable_baselines3.common.vec_env import VecEnv, VecFrameStack, VecNormalize
 
     from irondog.sb3 import IronDogVecEnv
 
@@ -431,7 +445,9 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     seed = session_seed(p.seed, p.session)
     # The time limit and the engine are config keys (env_kwargs echoes them: CONFIG_KWARGS).
     kw = {k: v for k, v in p.env_kwargs.items() if k not in CONFIG_KWARGS}
-    env = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **kw)
+    env: VecEnv = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **kw)
+    if int(hp.get("frame_stack", 1)) > 1:
+        env = VecFrameStack(env, int(hp["frame_stack"]))
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:
         gamma = float(hp.get("gamma", 0.99))  # PPO's default

@@ -8,8 +8,10 @@ One :meth:`Controller.step` (docs/deploy.md):
    pitch, gyro, accelerometer; encoder angles and velocities, the encoder convention of
    docs/kinematics.md), then the controller's own state: the previous action, each leg's gait
    phase at its clock's time as (sin, cos) and the command;
-2. the policy on that raw observation (the normalisation is folded into the file): the action,
-   in [-1, 1];
+2. the policy on that raw observation (the normalisation is folded into the file), or for a
+   policy trained with ``frame_stack`` k > 1 on the last k observations stacked, oldest first,
+   zeros before the run's first step (:class:`irondog.history.ObsStack`): the action, in
+   [-1, 1];
 3. the joint targets: the baseline gait's foot targets at the clock's time and command plus the
    residual, through the clamped leg IK, as the env computes them
    (``_native.action_joint_targets``, the Rust ``task::joint_targets``);
@@ -41,6 +43,7 @@ from irondog import _native
 from irondog.errors import ArgumentError, ConfigError
 from irondog.extras import extra_hint
 from irondog.hardware import Calibration, ServoCommand, load_calibration, to_servo_commands
+from irondog.history import ObsStack
 from irondog.robot import Robot, make_robot
 
 with extra_hint("deploy", "irondog.deploy"):
@@ -50,7 +53,7 @@ FloatArray = npt.NDArray[np.float64]
 F32Array = npt.NDArray[np.float32]
 
 INPUT_NAME = "observation"
-"""The ONNX input: raw observations, (batch, OBS_SIZE) float32."""
+"""The ONNX input: raw observations, (batch, frame_stack · OBS_SIZE) float32."""
 
 OUTPUT_NAME = "action"
 """The ONNX output: deterministic actions, (batch, 12) float32 in [-1, 1]."""
@@ -58,6 +61,7 @@ OUTPUT_NAME = "action"
 METADATA_KEYS = (
     "irondog_version",
     "observation_size",
+    "frame_stack",
     "observation_layout",
     "action_size",
     "action_mode",
@@ -70,9 +74,10 @@ METADATA_KEYS = (
 )
 """The ``metadata_props`` of an exported policy (strings; ``observation_layout``,
 ``action_bounds`` and ``scenario`` are JSON): the irondog version that exported it, the
-observation size and layout (``irondog.OBS_LAYOUT``), the action size, the run's action mode,
-the action bounds, the gait pattern, the control step (s), the run's scenario (its env kwargs,
-the config a dict of dotted overrides), how the normalisation was folded in, and the run file."""
+observation size and layout (``irondog.OBS_LAYOUT``), the frame stack (how many observations
+the input stacks, ≥ 1), the action size, the run's action mode, the action bounds, the gait
+pattern, the control step (s), the run's scenario (its env kwargs, the config a dict of dotted
+overrides), how the normalisation was folded in, and the run file."""
 
 OBS_FIELDS = tuple(name for name, _, _, _ in irondog.OBS_LAYOUT)
 """The observation's fields, in order (``imu_roll_pitch``, …, ``command``)."""
@@ -127,16 +132,25 @@ class Policy:
         out: dict[str, Any] = json.loads(self.metadata["scenario"])
         return out
 
+    @property
+    def frame_stack(self) -> int:
+        """The observations one input stacks (1: the observation alone)."""
+        return int(self.metadata["frame_stack"])
+
+    @property
+    def input_size(self) -> int:
+        """The input's length: frame_stack · OBS_SIZE."""
+        return self.frame_stack * _native.OBS_SIZE
+
     def __call__(self, obs: npt.ArrayLike) -> F32Array:
-        """Actions (batch, 12) float32 for raw observations (batch, OBS_SIZE) or (OBS_SIZE,)."""
+        """Actions (batch, 12) float32 for raw inputs (batch, :attr:`input_size`) or
+        (:attr:`input_size`,)."""
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         x2 = x.reshape(1, -1) if single else x
-        if x2.ndim != 2 or x2.shape[1] != _native.OBS_SIZE:
-            raise ArgumentError(
-                f"obs: expected shape (batch, {_native.OBS_SIZE}) or ({_native.OBS_SIZE},), "
-                f"got {x.shape}"
-            )
+        n = self.input_size
+        if x2.ndim != 2 or x2.shape[1] != n:
+            raise ArgumentError(f"obs: expected shape (batch, {n}) or ({n},), got {x.shape}")
         out = np.asarray(self.session.run([OUTPUT_NAME], {INPUT_NAME: x2})[0], dtype=np.float32)
         return out[0] if single else out
 
@@ -165,6 +179,9 @@ def load_policy(path: str | os.PathLike[str], threads: int = 1) -> Policy:
             f"{p}: observation_layout: expected irondog {irondog.__version__}'s OBS_LAYOUT "
             f"{[f[0] for f in irondog.OBS_LAYOUT]}, got {[f[0] for f in layout]}"
         )
+    stack = meta["frame_stack"]
+    if not stack.isdigit() or int(stack) < 1:
+        raise ConfigError(f"{p}: frame_stack: expected an integer >= 1, got {stack!r}")
     names = ([i.name for i in session.get_inputs()], [o.name for o in session.get_outputs()])
     if names != ([INPUT_NAME], [OUTPUT_NAME]):
         raise ConfigError(
@@ -175,11 +192,13 @@ def load_policy(path: str | os.PathLike[str], threads: int = 1) -> Policy:
 
 @dataclass(frozen=True)
 class Step:
-    """What one :meth:`Controller.step` computed: the observation (float32), the action, the
-    gait time (s), the command, the joint targets (rad), the legs clamped to the workspace or
-    joint limits, and the servo command (pulses and their clamp flags)."""
+    """What one :meth:`Controller.step` computed: the observation (float32), the policy's input
+    (the observation, or the last frames stacked; float32), the action, the gait time (s), the
+    command, the joint targets (rad), the legs clamped to the workspace or joint limits, and the
+    servo command (pulses and their clamp flags)."""
 
     observation: F32Array
+    policy_input: F32Array
     action: F32Array
     time: float
     command: tuple[float, float, float]
@@ -257,8 +276,9 @@ class Controller:
         return self._steps * self.dt
 
     def reset(self) -> None:
-        """Start a new run: the gait clock at 0, the previous action zero, no encoder history.
-        Call it when the robot stands in the start pose."""
+        """Start a new run: the gait clock at 0, the previous action zero, no encoder history,
+        no earlier frames. Call it when the robot stands in the start pose."""
+        self._history = ObsStack(1, self.policy.frame_stack, _native.OBS_SIZE)
         self._steps = 0
         self._prev_action = np.zeros(12, dtype=np.float32)
         self._prev_angles: FloatArray | None = None
@@ -312,7 +332,9 @@ class Controller:
         whose ``pulses_us`` (12,) int32 go to the servos. The step's values are in
         :attr:`last`."""
         obs = self.observation(imu, encoder_angles, encoder_velocities)
-        action = np.clip(self.policy(obs), -1.0, 1.0).astype(np.float32)
+        frame = obs.reshape(1, -1)
+        x = (self._history.reset(frame) if self._steps == 0 else self._history.push(frame))[0]
+        action = np.clip(self.policy(x), -1.0, 1.0).astype(np.float32)
         t = self.time
         q, clamped = _native.action_joint_targets(
             self.robot,
@@ -325,6 +347,7 @@ class Controller:
         servo = to_servo_commands(q[0], self.calibration, self.robot)
         self.last = Step(
             observation=obs,
+            policy_input=x,
             action=action,
             time=t,
             command=self._command,

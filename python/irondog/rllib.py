@@ -336,6 +336,9 @@ class CheckpointPolicy:
         self.module.eval()
         self.obs_filter = _load_obs_filter(ckpt)
 
+    def reset(self, num_envs: int) -> None:
+        """Nothing to forget: the module acts on each observation alone."""
+
     def act(
         self, obs: npt.NDArray[np.float32], sim: _native.BatchSim | None = None
     ) -> npt.NDArray[np.float32]:
