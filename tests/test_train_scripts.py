@@ -347,6 +347,24 @@ class _ConstantPolicy:
         return np.tile(self.action, (obs.shape[0], 1))
 
 
+def test_the_vx_error_splits_into_cycle_means_and_the_swing_within() -> None:
+    rng = np.random.default_rng(4)
+    err = rng.normal(0.05, 0.1, (103, 3))
+    active = np.ones((103, 3), dtype=bool)
+    active[60:, 1] = False  # an episode that ended mid-cycle
+    err[~active] = np.nan
+    slow, fast = evaluate._cycle_parts(err, active, 25.0)
+    whole = float(np.sqrt(np.mean(err[active] ** 2)))
+    assert slow > 0.0 and fast > 0.0
+    assert abs(slow**2 + fast**2 - whole**2) < 1e-12
+    # An error constant over each cycle has no part within the cycles, and a zero-mean swing
+    # inside each cycle none in the means.
+    steps = np.repeat(rng.normal(size=(4, 2)), 25, axis=0)
+    assert evaluate._cycle_parts(steps, np.ones((100, 2), bool), 25.0)[1] < 1e-12
+    swing = np.tile(np.r_[np.ones(5), -np.ones(5)], 4)[:, None]
+    assert evaluate._cycle_parts(swing, np.ones((40, 1), bool), 10.0)[0] < 1e-12
+
+
 def test_joint_targets_are_what_the_env_commanded() -> None:
     import irondog
     from irondog import _native

@@ -83,6 +83,8 @@ METRIC_KEYS = (
     "unstable_per_episode",
     "mean_episode_length",
     "vx_tracking_rms",
+    "vx_tracking_rms_cycle_mean",
+    "vx_tracking_rms_within_cycle",
     "yaw_tracking_rms",
     "roll_min_deg",
     "roll_max_deg",
@@ -104,6 +106,13 @@ METRIC_DOCS = {
     "unstable_per_episode": "episodes ended by an unstable simulation",
     "mean_episode_length": "control steps per episode",
     "vx_tracking_rms": "RMS of commanded vx − trunk velocity along its heading (m/s)",
+    "vx_tracking_rms_cycle_mean": (
+        "its part in each gait cycle's mean error (the speed over whole cycles; m/s)"
+    ),
+    "vx_tracking_rms_within_cycle": (
+        "its part around those means (the swing within a cycle); the two add in quadrature "
+        "to vx_tracking_rms (m/s)"
+    ),
     "yaw_tracking_rms": "RMS of commanded yaw rate − trunk yaw rate (rad/s)",
     "roll_min_deg": "mean over episodes of the episode's lowest roll (deg)",
     "roll_max_deg": "mean over episodes of the episode's highest roll (deg)",
@@ -401,6 +410,8 @@ class Rollout:
     record: Recorder
     total_mass: float
     wall_time_s: float
+    gait_period: float
+    """The baseline gait's cycle (s): the blocks of the vx error's decomposition."""
 
 
 def rollout(
@@ -462,7 +473,29 @@ def rollout(
         record=rec,
         total_mass=float(robot.total_mass()),
         wall_time_s=time.time() - start,
+        gait_period=float(_native.gait_pattern_info(robot, gait)["period"]),
     )
+
+
+def _cycle_parts(
+    err: npt.NDArray[np.float64], active: npt.NDArray[np.bool_], steps_per_cycle: float
+) -> tuple[float, float]:
+    """The RMS of ``err`` (T, N) over the ``active`` steps split into the per-cycle means (each
+    env's steps in blocks of one gait cycle from its start; the last block may be short) and
+    the deviations from them. Each sample carries its block's mean, so the squares add up:
+    both² = the whole RMS²."""
+    block = max(round(steps_per_cycle), 1)
+    idx = np.arange(err.shape[0]) // block
+    w = active.astype(np.float64)
+    sums = np.zeros((int(idx[-1]) + 1, err.shape[1])) if len(idx) else np.zeros((0, 0))
+    counts = np.zeros_like(sums)
+    np.add.at(sums, idx, np.where(active, err, 0.0))
+    np.add.at(counts, idx, w)
+    means = (sums / np.maximum(counts, 1.0))[idx]
+    n = max(float(w.sum()), 1.0)
+    slow = float(np.sqrt((np.where(active, means, 0.0) ** 2).sum() / n))
+    fast = float(np.sqrt((np.where(active, err - means, 0.0) ** 2).sum() / n))
+    return slow, fast
 
 
 def summarize(r: Rollout) -> dict[str, float]:
@@ -479,6 +512,7 @@ def summarize(r: Rollout) -> dict[str, float]:
     energy = (np.array(rec.power) * act).sum(axis=0) * dt
     ret = (np.array(rec.reward) * act).sum(axis=0)
     vx_err = (cmd[:, :, 0] - vx)[act]
+    cycle_mean, within_cycle = _cycle_parts(cmd[:, :, 0] - vx, act, r.gait_period / dt)
     yaw = np.array(rec.yaw)
     last = np.maximum(r.lengths - 1, 0)
     assert rec.start_yaw is not None
@@ -499,6 +533,8 @@ def summarize(r: Rollout) -> dict[str, float]:
         "unstable_per_episode": float(r.unstable.mean()),
         "mean_episode_length": float(r.lengths.mean()),
         "vx_tracking_rms": float(np.sqrt(np.mean(vx_err**2))),
+        "vx_tracking_rms_cycle_mean": cycle_mean,
+        "vx_tracking_rms_within_cycle": within_cycle,
         "yaw_tracking_rms": float(np.sqrt(np.mean(yaw_err**2))),
         "roll_min_deg": float(np.mean((roll + big).min(axis=0))),
         "roll_max_deg": float(np.mean((roll - big).max(axis=0))),
