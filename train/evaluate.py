@@ -194,7 +194,7 @@ class RunPolicy:
     model: Any = field(default=None, repr=False)
     vecnorm: Any = field(default=None, repr=False)
     history: ObsStack | None = field(default=None, repr=False)
-    _fresh: bool = field(default=True, repr=False)
+    """The frames of the episodes under way; ``None`` until the first ``act`` after a reset."""
 
     def __post_init__(self) -> None:
         model_path, norm_path, run = _run_files(self.path)
@@ -212,8 +212,7 @@ class RunPolicy:
 
     def reset(self, num_envs: int) -> None:
         """Start new episodes: the next ``act`` puts zeros in the older frames."""
-        self.history = ObsStack(num_envs, self.frame_stack, _native.OBS_SIZE)
-        self._fresh = True
+        self.history = None
 
     def policy_input(self, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
         """The raw input of the next step for observations (N, OBS_SIZE): ``obs`` itself, or
@@ -221,10 +220,9 @@ class RunPolicy:
         if self.frame_stack == 1:
             return obs
         if self.history is None or self.history.num_envs != len(obs):
-            self.reset(len(obs))
-        assert self.history is not None
-        fresh, self._fresh = self._fresh, False
-        return self.history.reset(obs) if fresh else self.history.push(obs)
+            self.history = ObsStack(len(obs), self.frame_stack, _native.OBS_SIZE)
+            return self.history.reset(obs)
+        return self.history.push(obs)
 
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
         """The model's actions on the normalized inputs (:meth:`policy_input`), clipped to
@@ -487,7 +485,7 @@ def _cycle_parts(
     block = max(round(steps_per_cycle), 1)
     idx = np.arange(err.shape[0]) // block
     w = active.astype(np.float64)
-    sums = np.zeros((int(idx[-1]) + 1, err.shape[1])) if len(idx) else np.zeros((0, 0))
+    sums = np.zeros((-(-err.shape[0] // block), err.shape[1]))
     counts = np.zeros_like(sums)
     np.add.at(sums, idx, np.where(active, err, 0.0))
     np.add.at(counts, idx, w)

@@ -446,8 +446,9 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     # The time limit and the engine are config keys (env_kwargs echoes them: CONFIG_KWARGS).
     kw = {k: v for k, v in p.env_kwargs.items() if k not in CONFIG_KWARGS}
     env: VecEnv = IronDogVecEnv(int(hp["n_envs"]), num_threads=args.num_threads, seed=seed, **kw)
-    if int(hp.get("frame_stack", 1)) > 1:
-        env = VecFrameStack(env, int(hp["frame_stack"]))
+    frames = int(hp.get("frame_stack", 1))
+    if frames > 1:
+        env = VecFrameStack(env, frames)
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:
         gamma = float(hp.get("gamma", 0.99))  # PPO's default
