@@ -11,15 +11,23 @@
 //!   disc's edge slides (λ_t = μ·λ_n·s, s a unit direction, its normal velocity zero); with
 //!   μ = 0 a pushing contact slides frictionless (λ_t = 0). A limit with λ > 0 is active (its
 //!   velocity zero), else open.
-//! - A sliding contact's s starts as the iterate's λ_t/|λ_t| and is set to −u_t/|u_t| (u_t the
-//!   slip velocity of the answer, maximal dissipation) and the system solved again, until no
-//!   friction impulse μ·λ_n·s moves by more than the solver's tolerance, at most
-//!   [`NEWTON_STEPS`] solves.
+//! - A sliding contact's friction rows solve λ_t = μ·λ_n·z/|z| with z = λ_t − ρ·u_t (u_t its
+//!   slip velocity, ρ the inverse of its tangential block's mean diagonal): the sliding branch
+//!   of Alart and Curnier's function, smooth where the answer slips slowly, unlike
+//!   λ_t = −μ·λ_n·u_t/|u_t|. It is solved by Newton's method with a backtracking line search,
+//!   at most [`NEWTON_STEPS`] steps, from the iterate's λ_t put on the disc's edge; when the
+//!   line search finds no decrease (|F| at its rounding floor) the iterate goes to the check.
 //! - The answer is accepted only if it satisfies every condition of the problem: the active
-//!   normal and limit impulses ≥ 0, the sticking impulses inside the disc, the sliding
-//!   directions settled, and every open row's velocity ≥ −`tolerance`·A_rr (the impulse that
-//!   would remove the violation is within the solver's tolerance). It is then the solution to
-//!   the tolerance, whatever the sweep order.
+//!   normal and limit impulses ≥ 0, the sticking impulses inside the disc, each sliding
+//!   contact's friction opposing its slip and within the tolerance of μ·λ_n·z/|z|, and every
+//!   open row's velocity ≥ −`tolerance`·A_rr (the impulse that would remove the violation is
+//!   within the solver's tolerance). It is then the solution to the tolerance, whatever the
+//!   sweep order.
+//! - A violation changes the guess: a pushing contact or limit whose impulse turns negative
+//!   opens, except that a sticking contact slides first (its friction may be what pulls it:
+//!   otherwise stick and open can alternate forever); a sticking contact outside the disc
+//!   slides; a sliding contact whose slip runs along its friction sticks; an open contact that
+//!   penetrates or an open limit overrun closes.
 //! - The system (one equation and one unknown per row of each pushing contact and active
 //!   limit) is solved by Gaussian elimination with partial pivoting, each zero-velocity row
 //!   regularised by 1e-11·A_rr (dependent rows, e.g. the four corners of a box face on the rigid
@@ -117,7 +125,7 @@ pub(crate) fn solve(
 }
 
 /// The impulses on the guess `g`, by Newton's method from `lambda`, or `None` if the system is
-/// singular or a sliding contact's directions do not settle.
+/// singular or a sliding contact's impulses do not settle in [`NEWTON_STEPS`].
 fn newton(
     p: &Problem,
     g: Guess,
@@ -186,7 +194,11 @@ fn newton(
             }
             t *= 0.5;
         }
-        norm = accepted?;
+        // No decrease: |F| is at its rounding floor (or the step is poor); `check` judges x.
+        let Some(n) = accepted else {
+            return Some(x);
+        };
+        norm = n;
         x = x_try;
         system(p, g, idx, &x, Some(jac), &mut f)?;
     }
@@ -194,9 +206,9 @@ fn newton(
 }
 
 /// F(x) of the guess `g` on the unknowns `idx` (a zero velocity per row, a sliding contact's
-/// friction rows λ_t + μ·λ_n·û = 0 with û = u_t/|u_t|) into `f`, its Jacobian into `jac`
-/// if given (row-major, `idx.len()` square); returns |F|², or `None` if a sliding contact has no
-/// slip.
+/// friction rows λ_t − μ·λ_n·ẑ = 0 with z = λ_t − ρ·u_t, ẑ = z/|z|) into `f`, its Jacobian
+/// into `jac` if given (row-major, `idx.len()` square); returns |F|², or `None` if a sliding
+/// contact's z is zero.
 fn system(
     p: &Problem,
     g: Guess,
@@ -232,19 +244,23 @@ fn system(
             continue;
         }
         let (rn, ra, rb) = (3 * contact, 3 * contact + 1, 3 * contact + 2);
-        let (ua, ub) = (velocity(p, x, ra), velocity(p, x, rb));
-        let speed = (ua * ua + ub * ub).sqrt();
-        if speed.is_nan() || speed <= 0.0 {
+        let rho = slip_scale(p, contact);
+        let (za, zb) = (
+            x[ra] - rho * velocity(p, x, ra),
+            x[rb] - rho * velocity(p, x, rb),
+        );
+        let size = (za * za + zb * zb).sqrt();
+        if size.is_nan() || size <= 0.0 {
             return None;
         }
-        let hat = [ua / speed, ub / speed];
+        let hat = [za / size, zb / size];
         let c = if re == ra { 0 } else { 1 };
         let ln = x[rn];
-        f[e] = x[re] + p.mu * ln * hat[c];
+        f[e] = x[re] - p.mu * ln * hat[c];
         let Some(jac) = jac.as_deref_mut() else {
             continue;
         };
-        // ∂û_c/∂λ = (δ_cd − û_c·û_d)/|u_t| · A_(t_d),·
+        // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
         let proj = [
             f64::from(u8::from(c == 0)) - hat[c] * hat[0],
             f64::from(u8::from(c == 1)) - hat[c] * hat[1],
@@ -253,18 +269,52 @@ fn system(
             &p.a[ra * rows..(ra + 1) * rows],
             &p.a[rb * rows..(rb + 1) * rows],
         );
+        let gain = p.mu * ln / size;
         for (u, &ru) in idx.iter().enumerate() {
-            let mut d = p.mu * ln * (proj[0] * rowa[ru] + proj[1] * rowb[ru]) / speed;
+            let mut dz = -rho * (proj[0] * rowa[ru] + proj[1] * rowb[ru]);
+            if ru == ra {
+                dz += proj[0];
+            }
+            if ru == rb {
+                dz += proj[1];
+            }
+            let mut d = -gain * dz;
             if ru == re {
                 d += 1.0;
             }
             if ru == rn {
-                d += p.mu * hat[c];
+                d -= p.mu * hat[c];
             }
             jac[e * k + u] = d;
         }
     }
     Some(f[..k].iter().map(|v| v * v).sum())
+}
+
+/// ρ of contact `i`'s sliding equation: the inverse of its tangential block's mean diagonal,
+/// so that ρ·u_t is an impulse (N·s).
+fn slip_scale(p: &Problem, i: usize) -> f64 {
+    let (ra, rb) = (3 * i + 1, 3 * i + 2);
+    2.0 / (p.a[ra * p.rows + ra] + p.a[rb * p.rows + rb])
+}
+
+/// Whether sliding contact `i`'s friction impulse is within the tolerance of μ·λ_n·ẑ.
+fn friction_ok(p: &Problem, x: &[f64; MAX_ROWS], i: usize) -> bool {
+    let (rn, ra, rb) = (3 * i, 3 * i + 1, 3 * i + 2);
+    if p.mu == 0.0 {
+        return x[ra].abs() <= p.tolerance && x[rb].abs() <= p.tolerance;
+    }
+    let rho = slip_scale(p, i);
+    let (za, zb) = (
+        x[ra] - rho * velocity(p, x, ra),
+        x[rb] - rho * velocity(p, x, rb),
+    );
+    let size = (za * za + zb * zb).sqrt();
+    if size.is_nan() || size <= 0.0 {
+        return false;
+    }
+    let r = p.mu * x[rn] / size;
+    (x[ra] - r * za).abs() <= p.tolerance && (x[rb] - r * zb).abs() <= p.tolerance
 }
 
 /// The velocity of row `r` under the impulses `x`, A·x + w.
@@ -323,10 +373,8 @@ fn lu_solve(
 }
 
 /// `Ok` if `x`, solved on `g`, satisfies every condition of the problem, its zero-velocity
-/// rows to `tolerance`·A_rr; else `Err` with the next guess (a pushing contact or limit whose
-/// impulse turns negative opens, a sticking contact outside the disc slides, an open one that
-/// penetrates or an open limit overrun closes), or `Err(None)` if the guess holds but the
-/// answer is not accurate.
+/// rows to `tolerance`·A_rr; else `Err` with the next guess (see the module doc), or
+/// `Err(None)` if the guess holds but the answer is not accurate.
 fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>> {
     let open_ok = |r: usize| velocity(p, x, r) >= -p.tolerance * p.a[r * p.rows + r];
     let closed_ok = |r: usize| velocity(p, x, r).abs() <= p.tolerance * p.a[r * p.rows + r];
@@ -347,10 +395,21 @@ fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>
             continue;
         }
         let (ln, la, lb) = (x[rn], x[rn + 1], x[rn + 2]);
-        if ln < 0.0 {
+        if ln < 0.0 && g.slide >> i & 1 == 0 && p.mu > 0.0 {
+            // A sticking contact that pulls slides first: its friction may be what pulls.
+            next.rows = next.rows & !three | 1 << rn;
+            next.slide |= 1 << i;
+        } else if ln < 0.0 {
             next.rows &= !three;
             next.slide &= !(1 << i);
-        } else if g.slide >> i & 1 == 0 && la * la + lb * lb > (p.mu * ln) * (p.mu * ln) {
+        } else if g.slide >> i & 1 == 1 && p.mu > 0.0 && ln > 0.0 {
+            // Friction must oppose the slip: a slip along it (beyond the tolerance) sticks.
+            let along = velocity(p, x, rn + 1) * la + velocity(p, x, rn + 2) * lb;
+            if along > p.tolerance * (la * la + lb * lb).sqrt() / slip_scale(p, i) {
+                next.rows |= three;
+                next.slide &= !(1 << i);
+            }
+        } else if g.slide >> i & 1 == 0 && (la * la + lb * lb).sqrt() > p.mu * ln + p.tolerance {
             next.rows = next.rows & !three | 1 << rn;
             next.slide |= 1 << i;
         }
@@ -368,6 +427,7 @@ fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>
         return Err(Some(next));
     }
     // The guess holds: the answer must also be accurate.
-    let accurate = (0..p.rows).all(|r| g.rows >> r & 1 == 0 || closed_ok(r));
+    let accurate = (0..p.rows).all(|r| g.rows >> r & 1 == 0 || closed_ok(r))
+        && (0..p.contacts).all(|i| g.slide >> i & 1 == 0 || friction_ok(p, x, i));
     if accurate { Ok(()) } else { Err(None) }
 }

@@ -52,8 +52,9 @@
 //!   from its previous impulse (warm start). Everything is fixed-size: no heap; the large work
 //!   arrays are one set per thread, reused without clearing.
 //! - Exact finish ([`ContactParams::exact`]): once a sweep leaves the active set as the sweep
-//!   before it (which contacts are open, stick or slide, which limits push), the system that
-//!   set satisfies is solved directly (`active_set`: linear for sticking contacts and limits,
+//!   before it (which contacts are open, stick or slide, which limits push), and every fourth
+//!   sweep whatever it did (the sweeps can cycle), the system that set satisfies is solved
+//!   directly (`active_set`: linear for sticking contacts and limits,
 //!   Newton's method for sliding ones), the guess corrected from its violations a few times,
 //!   and the answer taken if it meets every condition above; otherwise the sweeps go on. On the
 //!   trot this ends most solves after two or three sweeps instead of tens.
@@ -851,9 +852,9 @@ impl ContactSolver {
             tolerance: params.tolerance,
         };
         // The active set of the last sweep (the warm start's before the first), and the last
-        // one whose exact solve was rejected.
+        // REJECTED ones whose exact solve was rejected (a ring).
         let mut guess = active_set::guess(&problem, &lambda);
-        let mut rejected = None;
+        let (mut rejected, mut rejections) = ([None; REJECTED], 0);
         // Row r's velocity (A·λ + w)_r.
         let residual =
             |lambda: &[f64; MAX_ROWS], r: usize| active_set::velocity(&problem, lambda, r);
@@ -889,16 +890,22 @@ impl ContactSolver {
             if change <= params.tolerance {
                 break;
             }
-            // Once a sweep keeps the active set, solve on it exactly and stop if that is the
-            // solution.
+            // Once a sweep keeps the active set (or every RETRY sweeps), solve on it exactly and
+            // stop if that is the solution.
             let now = active_set::guess(&problem, &lambda);
-            if params.exact && now == guess && Some(now) != rejected {
+            if params.exact
+                && (now == guess || sweeps % RETRY == 0)
+                && !rejected.contains(&Some(now))
+            {
                 match active_set::solve(&problem, now, &lambda, newton) {
                     Some(exact) => {
                         lambda = exact;
                         break;
                     }
-                    None => rejected = Some(now),
+                    None => {
+                        rejected[rejections % REJECTED] = Some(now);
+                        rejections += 1;
+                    }
                 }
             }
             guess = now;
@@ -947,6 +954,13 @@ impl ContactSolver {
         out
     }
 }
+
+/// Every this many sweeps the exact finish is tried on the sweep's active set even if it
+/// changed in that sweep: on some problems (a foot's normal and tangential rows strongly
+/// coupled) the sweeps cycle and their active set never holds for two sweeps.
+const RETRY: usize = 4;
+/// How many rejected active sets a solve remembers, so as not to try them again.
+const REJECTED: usize = 4;
 
 /// A solve's large work arrays (L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
 /// one set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
