@@ -1,7 +1,8 @@
 //! The `tree` stepper and foot contacts: the exponential-map integration, the contact Jacobian
 //! against the foot velocities, the robot held by a stiff joint PD settling on flat ground,
 //! friction on a slope (holds at μ = 1, slides at μ = 0.05), no impulse above the ground,
-//! bit-identical reruns, and no heap allocation per step.
+//! bit-identical reruns, no heap allocation per step, and the stepper's kept kinematics
+//! following every change of the state.
 
 use irondog_core::RobotModel;
 use irondog_sim::WorldParams;
@@ -180,7 +181,7 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
             capped_span = (capped_span.0.min(i), capped_span.1.max(i));
         }
         let kin = s.kinematics();
-        let pen = penetration(&s, &kin, r);
+        let pen = penetration(&s, kin, r);
         if i + 1 > steps(0.5) {
             max_pen = max_pen.max(pen);
         } else {
@@ -248,7 +249,7 @@ fn a_soft_foot_at_rest_stands_its_load_over_the_stiffness_deep() {
         let kin = s.kinematics();
         let r = robot.config.legs.foot_radius;
         for leg in 0..4 {
-            let depth = -foot_contact_point(s.model(), &kin, &Plane::flat(), r, leg).1;
+            let depth = -foot_contact_point(s.model(), kin, &Plane::flat(), r, leg).1;
             let force = c.impulse[leg][0] / DT;
             let expected = force / stiffness;
             println!(
@@ -351,6 +352,40 @@ fn runs_are_bit_identical() {
     let bits = |x: &[f64]| x.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
     assert_eq!(bits(&qa), bits(&qb));
     assert_eq!(bits(&va), bits(&vb));
+}
+
+/// The kinematics the stepper keeps are those of its state after a step, a pushed velocity, a
+/// new state and a fixed trunk.
+#[test]
+fn the_kept_kinematics_follow_every_change_of_the_state() {
+    let (_, mut s, stand) = stepper(Plane::flat(), 0.5, 2e-3);
+    let fresh = |s: &TreeStepper| Kinematics::new(s.model(), s.q(), s.v());
+    let check = |s: &TreeStepper, after: &str| {
+        assert!(
+            *s.kinematics() == fresh(s),
+            "the kinematics are stale after {after}"
+        );
+    };
+    check(&s, "the build");
+    for _ in 0..20 {
+        step_pd(&mut s, &stand);
+    }
+    check(&s, "steps");
+    let mut dv = [0.0; NV];
+    dv[0] = 0.3;
+    dv[5] = -0.7;
+    dv[9] = 2.0;
+    s.add_velocity_unchecked(&dv);
+    check(&s, "a pushed velocity");
+    let (mut q, v) = (*s.q(), *s.v());
+    q[2] += 0.01;
+    q[8] -= 0.2;
+    if let Err(e) = s.set_state(&q, &v) {
+        panic!("set_state failed: {e}");
+    }
+    check(&s, "set_state");
+    s.set_fixed_trunk(true);
+    check(&s, "fixing the trunk");
 }
 
 /// (e) A step with four feet in contact allocates nothing.

@@ -410,7 +410,7 @@ fn feet_ride_the_tilting_platform() {
             let n = r * Vec3::z();
             for l in 0..4 {
                 let b = 3 * (l + 1);
-                let touch = foot_centre(s.model(), &kin, l) - n * r_foot;
+                let touch = foot_centre(s.model(), kin, l) - n * r_foot;
                 material[l] = kin.rot[b].transpose() * (touch - kin.pos[b]);
                 last[l] = r.transpose() * touch;
                 first[l] = touch;

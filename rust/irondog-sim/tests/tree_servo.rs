@@ -317,7 +317,7 @@ fn stand(mode: PdIntegration, dt: f64) -> Result<Standing, String> {
         let kin = s.kinematics();
         let feet = kin.foot_positions(s.model());
         for l in 0..4 {
-            let gap = foot_contact_point(s.model(), &kin, &plane, r, l).1;
+            let gap = foot_contact_point(s.model(), kin, &plane, r, l).1;
             out.penetration = out.penetration.max(-gap);
         }
         if i == steps(0.5) {

@@ -101,13 +101,28 @@ pub(crate) fn guess(p: &Problem, lambda: &[f64; MAX_ROWS]) -> Guess {
     g
 }
 
+/// The exact solve's work arrays: the Newton Jacobian and A's block on the unknowns, `k` × `k`
+/// row-major each (their first k² entries), written before they are read.
+pub(crate) struct Work {
+    jac: [f64; MAX_ROWS * MAX_ROWS],
+    sub: [f64; MAX_ROWS * MAX_ROWS],
+}
+
+impl Work {
+    /// Zeroed work arrays.
+    pub(crate) const ZERO: Work = Work {
+        jac: [0.0; MAX_ROWS * MAX_ROWS],
+        sub: [0.0; MAX_ROWS * MAX_ROWS],
+    };
+}
+
 /// The solution from the guess `g` of the iterate `lambda`, or `None` if no guess within
-/// [`GUESSES`] is right (see the module doc); `work` holds the Newton Jacobian.
+/// [`GUESSES`] is right (see the module doc).
 pub(crate) fn solve(
     p: &Problem,
     g: Guess,
     lambda: &[f64; MAX_ROWS],
-    work: &mut [f64; MAX_ROWS * MAX_ROWS],
+    work: &mut Work,
 ) -> Option<[f64; MAX_ROWS]> {
     let (mut g, mut start) = (g, *lambda);
     for _ in 0..GUESSES {
@@ -124,13 +139,25 @@ pub(crate) fn solve(
     None
 }
 
+/// The system of one guess on its `k` unknowns (rows `idx`, ascending): A's block `sub`, the
+/// free velocities `w`, and each unknown's equation.
+struct System<'a> {
+    sub: &'a [f64],
+    w: [f64; MAX_ROWS],
+    /// Per unknown: `None` for a zero velocity, else `Some(e_a)` for a sliding contact's
+    /// friction row, e_a the position of its t₁ row (t₂ at e_a + 1, the normal at e_a − 1).
+    friction: [Option<usize>; MAX_ROWS],
+    k: usize,
+    mu: f64,
+}
+
 /// The impulses on the guess `g`, by Newton's method from `lambda`, or `None` if the system is
 /// singular or a sliding contact's impulses do not settle in [`NEWTON_STEPS`].
 fn newton(
     p: &Problem,
     g: Guess,
     lambda: &[f64; MAX_ROWS],
-    jac: &mut [f64; MAX_ROWS * MAX_ROWS],
+    work: &mut Work,
 ) -> Option<[f64; MAX_ROWS]> {
     let rows = p.rows;
     // The unknowns: each row of a pushing contact (its three impulses) and each active limit.
@@ -143,50 +170,72 @@ fn newton(
             k += 1;
         }
     }
-    let mut x = [0.0; MAX_ROWS];
+    let mut out = [0.0; MAX_ROWS];
     if k == 0 {
-        return Some(x);
+        return Some(out);
     }
-    for &r in &idx[..k] {
-        x[r] = lambda[r];
+    let idx = &idx[..k];
+    let Work { jac, sub } = work;
+    for (e, &re) in idx.iter().enumerate() {
+        let row = &p.a[re * rows..(re + 1) * rows];
+        for (s, &ru) in sub[e * k..(e + 1) * k].iter_mut().zip(idx) {
+            *s = row[ru];
+        }
+    }
+    let mut sys = System {
+        sub: &sub[..k * k],
+        w: [0.0; MAX_ROWS],
+        friction: [None; MAX_ROWS],
+        k,
+        mu: p.mu,
+    };
+    let mut x = [0.0; MAX_ROWS];
+    for (e, &re) in idx.iter().enumerate() {
+        sys.w[e] = p.w[re];
+        x[e] = lambda[re];
+        let contact = re / 3;
+        if re < 3 * p.contacts && re % 3 != 0 && g.slide >> contact & 1 == 1 {
+            sys.friction[e] = Some(e + 1 - re % 3);
+        }
     }
     // A sliding contact starts on the disc's edge, along its iterate's friction.
-    for i in 0..p.contacts {
-        if g.slide >> i & 1 == 1 && p.mu > 0.0 {
-            let (ra, rb) = (3 * i + 1, 3 * i + 2);
-            let norm = (x[ra] * x[ra] + x[rb] * x[rb]).sqrt();
-            if norm.is_nan() || norm <= 0.0 {
-                return None;
+    if p.mu > 0.0 {
+        for e in 0..k {
+            if sys.friction[e] == Some(e) {
+                let norm = (x[e] * x[e] + x[e + 1] * x[e + 1]).sqrt();
+                if norm.is_nan() || norm <= 0.0 {
+                    return None;
+                }
+                let r = p.mu * x[e - 1].max(0.0) / norm;
+                x[e] *= r;
+                x[e + 1] *= r;
             }
-            let r = p.mu * x[3 * i].max(0.0) / norm;
-            x[ra] *= r;
-            x[rb] *= r;
         }
     }
     let sliding = g.slide != 0 && p.mu > 0.0;
-    let idx = &idx[..k];
-    let mut f = [0.0; MAX_ROWS];
-    let mut norm = system(p, g, idx, &x, Some(jac), &mut f)?;
+    let (mut f, mut u) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
+    let mut norm = sys.residual(&x, &mut u, &mut f)?;
+    sys.jacobian(&x, &u, jac);
     for _ in 0..NEWTON_STEPS {
         let mut rhs = f;
         let dx = lu_solve(jac, &mut rhs, k)?;
         let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !sliding || size <= p.tolerance {
             // Linear (one step is the solution), or converged.
-            for (u, &ru) in idx.iter().enumerate() {
-                x[ru] -= dx[u];
+            for (e, &re) in idx.iter().enumerate() {
+                out[re] = x[e] - dx[e];
             }
-            return Some(x);
+            return Some(out);
         }
         // Backtracking on |F|² (Armijo), halving the step at most LINE_SEARCH times.
         let mut t = 1.0;
         let mut x_try = x;
         let mut accepted = None;
         for _ in 0..=LINE_SEARCH {
-            for (u, &ru) in idx.iter().enumerate() {
-                x_try[ru] = x[ru] - t * dx[u];
+            for e in 0..k {
+                x_try[e] = x[e] - t * dx[e];
             }
-            if let Some(n) = system(p, g, idx, &x_try, None, &mut f)
+            if let Some(n) = sys.residual(&x_try, &mut u, &mut f)
                 && n <= (1.0 - 1e-4 * t) * norm
             {
                 accepted = Some(n);
@@ -196,99 +245,127 @@ fn newton(
         }
         // No decrease: |F| is at its rounding floor (or the step is poor); `check` judges x.
         let Some(n) = accepted else {
-            return Some(x);
+            for (e, &re) in idx.iter().enumerate() {
+                out[re] = x[e];
+            }
+            return Some(out);
         };
         norm = n;
         x = x_try;
-        system(p, g, idx, &x, Some(jac), &mut f)?;
+        sys.jacobian(&x, &u, jac);
     }
     None
 }
 
-/// F(x) of the guess `g` on the unknowns `idx` (a zero velocity per row, a sliding contact's
-/// friction rows λ_t − μ·λ_n·ẑ = 0 with z = λ_t − ρ·u_t, ẑ = z/|z|) into `f`, its Jacobian
-/// into `jac` if given (row-major, `idx.len()` square); returns |F|², or `None` if a sliding
-/// contact's z is zero.
-fn system(
-    p: &Problem,
-    g: Guess,
-    idx: &[usize],
-    x: &[f64; MAX_ROWS],
-    mut jac: Option<&mut [f64; MAX_ROWS * MAX_ROWS]>,
-    f: &mut [f64; MAX_ROWS],
-) -> Option<f64> {
-    let (rows, k) = (p.rows, idx.len());
-    for (e, &re) in idx.iter().enumerate() {
-        let contact = re / 3;
-        let friction = re < 3 * p.contacts && re % 3 != 0 && g.slide >> contact & 1 == 1;
-        if !friction {
-            // A zero velocity, regularised by REGULARISATION·A_rr·λ_r.
-            let arow = &p.a[re * rows..(re + 1) * rows];
-            let soft = REGULARISATION * arow[re];
-            f[e] = velocity(p, x, re) + soft * x[re];
-            if let Some(jac) = jac.as_deref_mut() {
-                for (u, &ru) in idx.iter().enumerate() {
-                    jac[e * k + u] = arow[ru];
-                }
-                jac[e * k + e] += soft;
+impl System<'_> {
+    /// The velocities A·x + w of the unknowns into `u` and F(x) into `f` (a zero velocity per
+    /// row, regularised by REGULARISATION·A_rr·λ_r; a sliding contact's friction rows
+    /// λ_t − μ·λ_n·ẑ = 0 with z = λ_t − ρ·u_t, ẑ = z/|z|); returns |F|², or `None` if a
+    /// sliding contact's z is zero.
+    fn residual(
+        &self,
+        x: &[f64; MAX_ROWS],
+        u: &mut [f64; MAX_ROWS],
+        f: &mut [f64; MAX_ROWS],
+    ) -> Option<f64> {
+        let k = self.k;
+        for e in 0..k {
+            let row = &self.sub[e * k..(e + 1) * k];
+            let mut v = self.w[e];
+            for (a, l) in row.iter().zip(&x[..k]) {
+                v += a * l;
             }
-            continue;
+            u[e] = v;
         }
-        if p.mu == 0.0 {
-            f[e] = x[re];
-            if let Some(jac) = jac.as_deref_mut() {
-                for (u, &ru) in idx.iter().enumerate() {
-                    jac[e * k + u] = if ru == re { 1.0 } else { 0.0 };
-                }
+        for e in 0..k {
+            let Some(ea) = self.friction[e] else {
+                f[e] = u[e] + REGULARISATION * self.sub[e * k + e] * x[e];
+                continue;
+            };
+            if self.mu == 0.0 {
+                f[e] = x[e];
+                continue;
             }
-            continue;
+            let (hat, _) = self.direction(x, u, ea)?;
+            f[e] = x[e] - self.mu * x[ea - 1] * hat[e - ea];
         }
-        let (rn, ra, rb) = (3 * contact, 3 * contact + 1, 3 * contact + 2);
-        let rho = slip_scale(p, contact);
-        let (za, zb) = (
-            x[ra] - rho * velocity(p, x, ra),
-            x[rb] - rho * velocity(p, x, rb),
-        );
+        Some(f[..k].iter().map(|v| v * v).sum())
+    }
+
+    /// The slip scale ρ (the inverse of the tangential block's mean diagonal), ẑ and |z| of
+    /// the sliding contact whose t₁ row is at `ea`; `None` if z is zero.
+    fn direction(
+        &self,
+        x: &[f64; MAX_ROWS],
+        u: &[f64; MAX_ROWS],
+        ea: usize,
+    ) -> Option<([f64; 2], f64)> {
+        let (k, eb) = (self.k, ea + 1);
+        let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
+        let (za, zb) = (x[ea] - rho * u[ea], x[eb] - rho * u[eb]);
         let size = (za * za + zb * zb).sqrt();
         if size.is_nan() || size <= 0.0 {
             return None;
         }
-        let hat = [za / size, zb / size];
-        let c = if re == ra { 0 } else { 1 };
-        let ln = x[rn];
-        f[e] = x[re] - p.mu * ln * hat[c];
-        let Some(jac) = jac.as_deref_mut() else {
-            continue;
-        };
-        // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
-        let proj = [
-            f64::from(u8::from(c == 0)) - hat[c] * hat[0],
-            f64::from(u8::from(c == 1)) - hat[c] * hat[1],
-        ];
-        let (rowa, rowb) = (
-            &p.a[ra * rows..(ra + 1) * rows],
-            &p.a[rb * rows..(rb + 1) * rows],
-        );
-        let gain = p.mu * ln / size;
-        for (u, &ru) in idx.iter().enumerate() {
-            let mut dz = -rho * (proj[0] * rowa[ru] + proj[1] * rowb[ru]);
-            if ru == ra {
-                dz += proj[0];
+        Some(([za / size, zb / size], size))
+    }
+
+    /// F's Jacobian at `x` (`u` its velocities from [`System::residual`]) into `jac`
+    /// (row-major, k × k).
+    fn jacobian(
+        &self,
+        x: &[f64; MAX_ROWS],
+        u: &[f64; MAX_ROWS],
+        jac: &mut [f64; MAX_ROWS * MAX_ROWS],
+    ) {
+        let k = self.k;
+        for e in 0..k {
+            let out = &mut jac[e * k..(e + 1) * k];
+            let Some(ea) = self.friction[e] else {
+                out.copy_from_slice(&self.sub[e * k..(e + 1) * k]);
+                out[e] += REGULARISATION * self.sub[e * k + e];
+                continue;
+            };
+            if self.mu == 0.0 {
+                out.fill(0.0);
+                out[e] = 1.0;
+                continue;
             }
-            if ru == rb {
-                dz += proj[1];
+            // `residual` found z nonzero at this x.
+            let Some((hat, size)) = self.direction(x, u, ea) else {
+                out.fill(0.0);
+                continue;
+            };
+            let (eb, en, c) = (ea + 1, ea - 1, e - ea);
+            let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
+            // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
+            let proj = [
+                f64::from(u8::from(c == 0)) - hat[c] * hat[0],
+                f64::from(u8::from(c == 1)) - hat[c] * hat[1],
+            ];
+            let (rowa, rowb) = (
+                &self.sub[ea * k..(ea + 1) * k],
+                &self.sub[eb * k..(eb + 1) * k],
+            );
+            let gain = self.mu * x[en] / size;
+            for (v, d) in out.iter_mut().enumerate() {
+                let mut dz = -rho * (proj[0] * rowa[v] + proj[1] * rowb[v]);
+                if v == ea {
+                    dz += proj[0];
+                }
+                if v == eb {
+                    dz += proj[1];
+                }
+                *d = -gain * dz;
+                if v == e {
+                    *d += 1.0;
+                }
+                if v == en {
+                    *d -= self.mu * hat[c];
+                }
             }
-            let mut d = -gain * dz;
-            if ru == re {
-                d += 1.0;
-            }
-            if ru == rn {
-                d -= p.mu * hat[c];
-            }
-            jac[e * k + u] = d;
         }
     }
-    Some(f[..k].iter().map(|v| v * v).sum())
 }
 
 /// ρ of contact `i`'s sliding equation: the inverse of its tangential block's mean diagonal,
@@ -328,46 +405,53 @@ pub(crate) fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
 }
 
 /// The solution of S·y = b (S row-major k × k, both overwritten) by Gaussian elimination with
-/// partial pivoting; `None` if a pivot is below [`PIVOT`] of S's largest entry.
+/// partial pivoting (rows swapped in place); `None` if a pivot is below [`PIVOT`] of S's
+/// largest entry.
 fn lu_solve(
     s: &mut [f64; MAX_ROWS * MAX_ROWS],
     b: &mut [f64; MAX_ROWS],
     k: usize,
 ) -> Option<[f64; MAX_ROWS]> {
-    let scale = s[..k * k].iter().fold(0.0f64, |m, x| m.max(x.abs()));
-    let mut perm: [usize; MAX_ROWS] = std::array::from_fn(|i| i);
+    let s = &mut s[..k * k];
+    let scale = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for c in 0..k {
         let mut best = c;
         for r in c + 1..k {
-            if s[perm[r] * k + c].abs() > s[perm[best] * k + c].abs() {
+            if s[r * k + c].abs() > s[best * k + c].abs() {
                 best = r;
             }
         }
-        perm.swap(c, best);
-        let pr = perm[c];
-        let piv = s[pr * k + c];
+        if best != c {
+            let (top, bottom) = s.split_at_mut(best * k);
+            top[c * k..(c + 1) * k].swap_with_slice(&mut bottom[..k]);
+            b.swap(c, best);
+        }
+        let (top, bottom) = s.split_at_mut((c + 1) * k);
+        let pivot_row = &top[c * k + c..];
+        let piv = pivot_row[0];
         if piv.is_nan() || piv.abs() <= PIVOT * scale {
             return None;
         }
-        for r in c + 1..k {
-            let rr = perm[r];
-            let f = s[rr * k + c] / piv;
+        let bc = b[c];
+        for (row, br) in bottom.chunks_exact_mut(k).zip(&mut b[c + 1..k]) {
+            let row = &mut row[c..];
+            let f = row[0] / piv;
             if f != 0.0 {
-                for m in c + 1..k {
-                    s[rr * k + m] -= f * s[pr * k + m];
+                for (v, pv) in row[1..].iter_mut().zip(&pivot_row[1..]) {
+                    *v -= f * pv;
                 }
-                b[rr] -= f * b[pr];
+                *br -= f * bc;
             }
         }
     }
     let mut y = [0.0; MAX_ROWS];
     for c in (0..k).rev() {
-        let pr = perm[c];
-        let mut v = b[pr];
-        for m in c + 1..k {
-            v -= s[pr * k + m] * y[m];
+        let row = &s[c * k..(c + 1) * k];
+        let mut v = b[c];
+        for (a, ym) in row[c + 1..].iter().zip(&y[c + 1..k]) {
+            v -= a * ym;
         }
-        y[c] = v / s[pr * k + c];
+        y[c] = v / row[c];
     }
     Some(y)
 }

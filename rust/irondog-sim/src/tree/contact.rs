@@ -968,7 +968,7 @@ const REJECTED: usize = 4;
 struct Scratch {
     half: [GenVec; MAX_ROWS],
     delassus: [f64; MAX_ROWS * MAX_ROWS],
-    newton: [f64; MAX_ROWS * MAX_ROWS],
+    newton: active_set::Work,
 }
 
 thread_local! {
@@ -976,7 +976,7 @@ thread_local! {
         RefCell::new(Scratch {
             half: [[0.0; NV]; MAX_ROWS],
             delassus: [0.0; MAX_ROWS * MAX_ROWS],
-            newton: [0.0; MAX_ROWS * MAX_ROWS],
+            newton: active_set::Work::ZERO,
         })
     };
 }

@@ -90,6 +90,9 @@ pub struct TreeStepper {
     solves: [u64; 2],
     /// Whether the trunk is fixed at its pose ([`TreeStepper::set_fixed_trunk`]).
     fixed_trunk: bool,
+    /// The kinematics at (q, v), kept up to date by every change of the state: the next step
+    /// and every reading between steps use it.
+    kin: Kinematics,
 }
 
 /// Fix the trunk in the step's system: its 6×6 block of `h` becomes [`FIXED_TRUNK_INERTIA`]·I
@@ -122,6 +125,8 @@ impl TreeStepper {
                 message: format!("expected a finite step > 0 s, got {dt}"),
             });
         }
+        // Replaced by set_state's below.
+        let kin = Kinematics::new(&model, q, &[0.0; NV]);
         let mut s = TreeStepper {
             model,
             dt,
@@ -131,6 +136,7 @@ impl TreeStepper {
             contacts: ContactSolver::new(ground, params)?,
             solves: [0; 2],
             fixed_trunk: false,
+            kin,
         };
         s.set_state(q, &[0.0; NV])?;
         Ok(s)
@@ -182,6 +188,7 @@ impl TreeStepper {
             *x /= n;
         }
         self.v = *v;
+        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
         self.contacts.reset();
         Ok(())
     }
@@ -193,6 +200,7 @@ impl TreeStepper {
         for (v, d) in self.v.iter_mut().zip(dv) {
             *v += d;
         }
+        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
     }
 
     /// Fix the trunk at its current pose (`true`: its velocity is set to zero, and every step
@@ -202,6 +210,7 @@ impl TreeStepper {
         self.fixed_trunk = fixed;
         if fixed {
             self.v[..BASE_DOFS].fill(0.0);
+            self.kin = Kinematics::new(&self.model, &self.q, &self.v);
         }
     }
 
@@ -270,8 +279,8 @@ impl TreeStepper {
     }
 
     /// The kinematics at the current state.
-    pub fn kinematics(&self) -> Kinematics {
-        Kinematics::new(&self.model, &self.q, &self.v)
+    pub fn kinematics(&self) -> &Kinematics {
+        &self.kin
     }
 
     /// One step under the generalized force `tau` (trunk force and moment in trunk
@@ -295,10 +304,10 @@ impl TreeStepper {
 
     fn advance(&mut self, tau: &GenVec, mut servos: Option<&mut TreeServos>) -> Result<Contacts> {
         let m = &self.model;
-        let kin = Kinematics::new(m, &self.q, &self.v);
+        let kin = &self.kin;
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
-        let h0 = mass_matrix(m, &kin, &arm);
-        let bias = bias_forces(m, &kin, &arm);
+        let h0 = mass_matrix(m, kin, &arm);
+        let bias = bias_forces(m, kin, &arm);
         let rhs0: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
         let last = self.contacts.warm_start();
         self.contacts.set_time(self.time, self.dt);
@@ -323,7 +332,7 @@ impl TreeStepper {
             let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
             let contacts = self
                 .contacts
-                .solve(m, &joints, &kin, &factors, self.dt, &mut v);
+                .solve(m, &joints, kin, &factors, self.dt, &mut v);
             if self.fixed_trunk {
                 v[..BASE_DOFS].fill(0.0);
             }
@@ -360,6 +369,7 @@ impl TreeStepper {
         }
         self.q = q;
         self.v = v;
+        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
         self.time += self.dt;
         self.solves[0] += 1;
         self.solves[1] += pass as u64;

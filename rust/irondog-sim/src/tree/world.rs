@@ -110,7 +110,7 @@ impl TreeWorld {
         &self.stepper
     }
 
-    fn kinematics(&self) -> Kinematics {
+    fn kinematics(&self) -> &Kinematics {
         self.stepper.kinematics()
     }
 
