@@ -217,8 +217,8 @@ fn newton(
     let mut norm = sys.residual(&x, &mut u, &mut f)?;
     sys.jacobian(&x, &u, jac);
     for _ in 0..NEWTON_STEPS {
-        let mut rhs = f;
-        let dx = lu_solve(jac, &mut rhs, k)?;
+        let mut dx = f;
+        lu_solve(jac, &mut dx, k)?;
         let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !sliding || size <= p.tolerance {
             // Linear (one step is the solution), or converged.
@@ -404,14 +404,10 @@ pub(crate) fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
     u
 }
 
-/// The solution of S·y = b (S row-major k × k, both overwritten) by Gaussian elimination with
-/// partial pivoting (rows swapped in place); `None` if a pivot is below [`PIVOT`] of S's
-/// largest entry.
-fn lu_solve(
-    s: &mut [f64; MAX_ROWS * MAX_ROWS],
-    b: &mut [f64; MAX_ROWS],
-    k: usize,
-) -> Option<[f64; MAX_ROWS]> {
+/// Solve S·y = b in place (S row-major k × k, overwritten; `b` becomes y) by Gaussian
+/// elimination with partial pivoting, rows swapped in place; `None` if a pivot is below
+/// [`PIVOT`] of S's largest entry.
+fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64; MAX_ROWS], k: usize) -> Option<()> {
     let s = &mut s[..k * k];
     let scale = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for c in 0..k {
@@ -432,10 +428,10 @@ fn lu_solve(
         if piv.is_nan() || piv.abs() <= PIVOT * scale {
             return None;
         }
-        let bc = b[c];
+        let (inv, bc) = (1.0 / piv, b[c]);
         for (row, br) in bottom.chunks_exact_mut(k).zip(&mut b[c + 1..k]) {
             let row = &mut row[c..];
-            let f = row[0] / piv;
+            let f = row[0] * inv;
             if f != 0.0 {
                 for (v, pv) in row[1..].iter_mut().zip(&pivot_row[1..]) {
                     *v -= f * pv;
@@ -444,16 +440,15 @@ fn lu_solve(
             }
         }
     }
-    let mut y = [0.0; MAX_ROWS];
     for c in (0..k).rev() {
         let row = &s[c * k..(c + 1) * k];
         let mut v = b[c];
-        for (a, ym) in row[c + 1..].iter().zip(&y[c + 1..k]) {
+        for (a, ym) in row[c + 1..].iter().zip(&b[c + 1..k]) {
             v -= a * ym;
         }
-        y[c] = v / row[c];
+        b[c] = v / row[c];
     }
-    Some(y)
+    Some(())
 }
 
 /// `Ok` if `x`, solved on `g`, satisfies every condition of the problem, its zero-velocity

@@ -24,11 +24,21 @@ pub fn skew(a: &Vec3) -> Mat3 {
     Mat3::new(0.0, -a.z, a.y, a.z, 0.0, -a.x, -a.y, a.x, 0.0)
 }
 
-/// The rotation by `angle` (rad) about the unit `axis` (Rodrigues).
+/// The rotation by `angle` (rad) about the unit `axis` (Rodrigues: c·1 + s·[a]× + (1 − c)·a·aᵀ).
 pub fn rotation(axis: &Vec3, angle: f64) -> Mat3 {
     let (s, c) = angle.sin_cos();
-    let k = skew(axis);
-    Mat3::identity() + k * s + k * k * (1.0 - c)
+    let (x, y, z, t) = (axis.x, axis.y, axis.z, 1.0 - c);
+    Mat3::new(
+        c + t * x * x,
+        t * x * y - s * z,
+        t * x * z + s * y,
+        t * x * y + s * z,
+        c + t * y * y,
+        t * y * z - s * x,
+        t * x * z - s * y,
+        t * y * z + s * x,
+        c + t * z * z,
+    )
 }
 
 /// A spatial motion vector (velocity or acceleration): angular part `w`, linear part `v`.
@@ -300,12 +310,22 @@ impl RigidInertia {
         let rt = x.rot.transpose();
         let h = rt * self.h;
         let i = rt * self.i * x.rot;
-        let r = x.trans;
-        let (sr, sh) = (skew(&r), skew(&h));
+        let (r, m) = (x.trans, self.mass);
+        // I − [r]×[h]× − [h]×[r]× − m·[r]×², with [a]×[b]× = b·aᵀ − (a·b)·1.
+        let mut out = i;
+        for a in 0..3 {
+            for b in 0..3 {
+                out[(a, b)] -= h[a] * r[b] + r[a] * h[b] + m * r[a] * r[b];
+            }
+        }
+        let d = 2.0 * r.dot(&h) + m * r.dot(&r);
+        for a in 0..3 {
+            out[(a, a)] += d;
+        }
         RigidInertia {
-            mass: self.mass,
-            h: h + r * self.mass,
-            i: i - sr * sh - sh * sr - sr * sr * self.mass,
+            mass: m,
+            h: h + r * m,
+            i: out,
         }
     }
 
