@@ -270,12 +270,7 @@ impl System<'_> {
     ) -> Option<f64> {
         let k = self.k;
         for e in 0..k {
-            let row = &self.sub[e * k..(e + 1) * k];
-            let mut v = self.w[e];
-            for (a, l) in row.iter().zip(&x[..k]) {
-                v += a * l;
-            }
-            u[e] = v;
+            u[e] = self.w[e] + dot(&self.sub[e * k..(e + 1) * k], &x[..k]);
         }
         for e in 0..k {
             let Some(ea) = self.friction[e] else {
@@ -396,12 +391,27 @@ fn friction_ok(p: &Problem, x: &[f64; MAX_ROWS], i: usize) -> bool {
 
 /// The velocity of row `r` under the impulses `x`, A·x + w.
 pub(crate) fn velocity(p: &Problem, x: &[f64; MAX_ROWS], r: usize) -> f64 {
-    let row = &p.a[r * p.rows..(r + 1) * p.rows];
-    let mut u = p.w[r];
-    for (a, l) in row.iter().zip(x.iter()) {
-        u += a * l;
+    p.w[r] + dot(&p.a[r * p.rows..(r + 1) * p.rows], &x[..p.rows])
+}
+
+/// Σ aᵢ·bᵢ over the shorter of the two, in four interleaved partial sums (i mod 4) added
+/// pairwise at the end: a fixed order, so the same inputs give the same bits, and four
+/// independent additions in flight instead of one chain.
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut s = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            s[i] += x[i] * y[i];
+        }
     }
-    u
+    for (i, (x, y)) in ra.iter().zip(rb).enumerate() {
+        s[i] += x * y;
+    }
+    (s[0] + s[1]) + (s[2] + s[3])
 }
 
 /// Solve S·y = b in place (S row-major k × k, overwritten; `b` becomes y) by Gaussian

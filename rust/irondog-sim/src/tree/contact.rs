@@ -790,7 +790,6 @@ impl ContactSolver {
             let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
             for c in r..rows {
                 let hc = &half[c];
-                let mut x = 0.0;
                 let dofs = match (sparse, row_leg[r], row_leg[c]) {
                     // Any other λ: no row's support is known, every DoF.
                     (false, ..) => BASE_DOFS..NV,
@@ -800,9 +799,8 @@ impl ContactSolver {
                     // Different legs, or a trunk row (its column is zero on the legs).
                     _ => 0..0,
                 };
-                for k in (0..BASE_DOFS).chain(dofs) {
-                    x += scaled[k] * hc[k];
-                }
+                let x = active_set::dot(&scaled[..BASE_DOFS], &hc[..BASE_DOFS])
+                    + active_set::dot(&scaled[dofs.clone()], &hc[dofs]);
                 a[r * rows + c] = x;
                 a[c * rows + r] = x;
             }
