@@ -215,7 +215,7 @@ fn newton(
     let sliding = g.slide != 0 && p.mu > 0.0;
     let (mut f, mut u) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
     let mut norm = sys.residual(&x, &mut u, &mut f)?;
-    sys.jacobian(&x, &u, jac);
+    sys.jacobian(&x, &u, jac)?;
     for _ in 0..NEWTON_STEPS {
         let mut dx = f;
         lu_solve(jac, &mut dx, k)?;
@@ -252,7 +252,7 @@ fn newton(
         };
         norm = n;
         x = x_try;
-        sys.jacobian(&x, &u, jac);
+        sys.jacobian(&x, &u, jac)?;
     }
     None
 }
@@ -281,7 +281,7 @@ impl System<'_> {
                 f[e] = x[e];
                 continue;
             }
-            let (hat, _) = self.direction(x, u, ea)?;
+            let (_, hat, _) = self.direction(x, u, ea)?;
             f[e] = x[e] - self.mu * x[ea - 1] * hat[e - ea];
         }
         Some(f[..k].iter().map(|v| v * v).sum())
@@ -294,7 +294,7 @@ impl System<'_> {
         x: &[f64; MAX_ROWS],
         u: &[f64; MAX_ROWS],
         ea: usize,
-    ) -> Option<([f64; 2], f64)> {
+    ) -> Option<(f64, [f64; 2], f64)> {
         let (k, eb) = (self.k, ea + 1);
         let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
         let (za, zb) = (x[ea] - rho * u[ea], x[eb] - rho * u[eb]);
@@ -302,17 +302,17 @@ impl System<'_> {
         if size.is_nan() || size <= 0.0 {
             return None;
         }
-        Some(([za / size, zb / size], size))
+        Some((rho, [za / size, zb / size], size))
     }
 
     /// F's Jacobian at `x` (`u` its velocities from [`System::residual`]) into `jac`
-    /// (row-major, k × k).
+    /// (row-major, k × k); `None` where [`System::residual`] is.
     fn jacobian(
         &self,
         x: &[f64; MAX_ROWS],
         u: &[f64; MAX_ROWS],
         jac: &mut [f64; MAX_ROWS * MAX_ROWS],
-    ) {
+    ) -> Option<()> {
         let k = self.k;
         for e in 0..k {
             let out = &mut jac[e * k..(e + 1) * k];
@@ -326,13 +326,8 @@ impl System<'_> {
                 out[e] = 1.0;
                 continue;
             }
-            // `residual` found z nonzero at this x.
-            let Some((hat, size)) = self.direction(x, u, ea) else {
-                out.fill(0.0);
-                continue;
-            };
+            let (rho, hat, size) = self.direction(x, u, ea)?;
             let (eb, en, c) = (ea + 1, ea - 1, e - ea);
-            let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
             // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
             let proj = [
                 f64::from(u8::from(c == 0)) - hat[c] * hat[0],
@@ -360,6 +355,7 @@ impl System<'_> {
                 }
             }
         }
+        Some(())
     }
 }
 

@@ -188,7 +188,7 @@ impl TreeStepper {
             *x /= n;
         }
         self.v = *v;
-        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
+        self.refresh_kinematics();
         self.contacts.reset();
         Ok(())
     }
@@ -200,7 +200,7 @@ impl TreeStepper {
         for (v, d) in self.v.iter_mut().zip(dv) {
             *v += d;
         }
-        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
+        self.refresh_kinematics();
     }
 
     /// Fix the trunk at its current pose (`true`: its velocity is set to zero, and every step
@@ -210,7 +210,7 @@ impl TreeStepper {
         self.fixed_trunk = fixed;
         if fixed {
             self.v[..BASE_DOFS].fill(0.0);
-            self.kin = Kinematics::new(&self.model, &self.q, &self.v);
+            self.refresh_kinematics();
         }
     }
 
@@ -281,6 +281,11 @@ impl TreeStepper {
     /// The kinematics at the current state.
     pub fn kinematics(&self) -> &Kinematics {
         &self.kin
+    }
+
+    /// Recompute the kept kinematics after a change of (q, v).
+    fn refresh_kinematics(&mut self) {
+        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
     }
 
     /// One step under the generalized force `tau` (trunk force and moment in trunk
@@ -369,7 +374,7 @@ impl TreeStepper {
         }
         self.q = q;
         self.v = v;
-        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
+        self.refresh_kinematics();
         self.time += self.dt;
         self.solves[0] += 1;
         self.solves[1] += pass as u64;
