@@ -383,6 +383,22 @@ pub struct Contacts {
     pub iterations: usize,
 }
 
+impl Contacts {
+    /// No contact: [`Contacts::default`] as a constant.
+    pub const EMPTY: Contacts = Contacts {
+        active: [false; FEET],
+        gap: [0.0; FEET],
+        impulse: [[0.0; 3]; FEET],
+        link_contact: [false; NB],
+        link_impulse: [0.0; NB],
+        link_points: 0,
+        dropped: 0,
+        limit_active: [false; NJ],
+        limit_impulse: [0.0; NJ],
+        iterations: 0,
+    };
+}
+
 /// The contacts of the feet (the name of the first version, kept).
 pub type FootContacts = Contacts;
 
@@ -495,17 +511,36 @@ impl Point {
     };
 }
 
-/// The state of the contact solve that persists between steps: the warm start, the feet's
-/// anchors and the last contacts (the work arrays of a solve are its locals, on the stack).
-#[derive(Debug, Clone)]
-pub struct ContactSolver {
-    /// The last step's impulses by slot, and whether the slot was active (the warm start).
+/// What a solve carries to the next step: the warm start, the feet's anchors and the contacts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Carry {
+    /// The impulses by slot, and whether the slot was active (the warm start).
     warm: [[f64; 3]; SLOTS],
     warm_active: [bool; SLOTS],
     /// The feet's anchors.
     anchors: [Anchor; FEET],
-    /// The last step's contacts.
+    /// The contacts.
     last: Contacts,
+}
+
+impl Carry {
+    const EMPTY: Carry = Carry {
+        warm: [[0.0; 3]; SLOTS],
+        warm_active: [false; SLOTS],
+        anchors: [Anchor::Free; FEET],
+        last: Contacts::EMPTY,
+    };
+}
+
+/// The state of the contact solve that persists between steps (the work arrays of a solve are
+/// per thread, [`SCRATCH`]). A solve reads the committed [`Carry`] and writes the other one,
+/// which [`ContactSolver::commit`] makes the committed one: a step that fails or is solved
+/// again leaves the warm start as it was, without a copy of it per step.
+#[derive(Debug, Clone)]
+pub struct ContactSolver {
+    /// The committed carry (`carry[committed]`) and the last solve's.
+    carry: [Carry; 2],
+    committed: usize,
     /// The ground.
     ground: TreeGround,
     /// The contact parameters.
@@ -523,10 +558,8 @@ impl ContactSolver {
             Plane::new(p.point, p.normal)?;
         }
         Ok(ContactSolver {
-            warm: [[0.0; 3]; SLOTS],
-            warm_active: [false; SLOTS],
-            anchors: [Anchor::Free; FEET],
-            last: Contacts::default(),
+            carry: [Carry::EMPTY; 2],
+            committed: 0,
             ground: normalized(ground),
             params,
         })
@@ -554,39 +587,29 @@ impl ContactSolver {
         &self.params
     }
 
-    /// The contacts of the last solve.
+    /// The contacts of the last committed solve.
     pub fn contacts(&self) -> &Contacts {
-        &self.last
+        &self.carry[self.committed].last
     }
 
     /// Forget the warm start (after the state is set from outside).
     pub fn reset(&mut self) {
-        self.last = Contacts::default();
-        self.warm_active = [false; SLOTS];
-        self.anchors = [Anchor::Free; FEET];
+        let c = &mut self.carry[self.committed];
+        c.last = Contacts::default();
+        c.warm_active = [false; SLOTS];
+        c.anchors = [Anchor::Free; FEET];
     }
 
-    /// The warm start of the last solve, to put back with [`ContactSolver::restore`].
-    pub fn warm_start(&self) -> WarmStart {
-        WarmStart {
-            last: self.last,
-            impulse: self.warm,
-            active: self.warm_active,
-            anchors: self.anchors,
-        }
-    }
-
-    /// Put back the warm start of an earlier step.
-    pub fn restore(&mut self, w: WarmStart) {
-        self.last = w.last;
-        self.warm = w.impulse;
-        self.warm_active = w.active;
-        self.anchors = w.anchors;
+    /// Keep the last solve's warm start, anchors and contacts for the next step; until then the
+    /// solver is as before that solve.
+    pub fn commit(&mut self) {
+        self.committed ^= 1;
     }
 
     /// Solve the contacts and limits of the step at `q`, `kin` (the start-of-step state), with
     /// the mass matrix's factors `factors` and the step `dt`, and apply the impulses to the free
-    /// velocity `v` in place. Returns the contacts (also kept for the warm start).
+    /// velocity `v` in place. Returns the contacts; they, the warm start and the anchors are
+    /// kept for the next step by [`ContactSolver::commit`].
     pub fn solve(
         &mut self,
         model: &TreeModel,
@@ -615,7 +638,16 @@ impl ContactSolver {
         v: &mut GenVec,
         scratch: &mut Scratch,
     ) -> Contacts {
-        let params = self.params;
+        let params = &self.params;
+        let (prev, next) = {
+            let [a, b] = &mut self.carry;
+            if self.committed == 0 {
+                (&*a, b)
+            } else {
+                (&*b, a)
+            }
+        };
+        next.anchors = prev.anchors;
         let mut out = Contacts {
             gap: [f64::INFINITY; FEET],
             ..Contacts::default()
@@ -631,9 +663,9 @@ impl ContactSolver {
             if at.gap >= params.margin {
                 continue;
             }
-            if let Anchor::Pending = self.anchors[leg] {
+            if let Anchor::Pending = next.anchors[leg] {
                 let b = 3 * (leg + 1);
-                self.anchors[leg] = Anchor::Held {
+                next.anchors[leg] = Anchor::Held {
                     material: kin.rot[b].transpose() * (at.point - kin.pos[b]),
                     ground: self.ground.rotation().transpose() * at.point,
                 };
@@ -717,12 +749,12 @@ impl ContactSolver {
         }
         for leg in 0..FEET {
             if !out.active[leg] {
-                self.anchors[leg] = Anchor::Free;
+                next.anchors[leg] = Anchor::Free;
             }
         }
         if n == 0 && nl == 0 {
-            self.last = out;
-            self.warm_active = [false; SLOTS];
+            next.last = out;
+            next.warm_active = [false; SLOTS];
             return out;
         }
         let rows = 3 * n + nl;
@@ -763,7 +795,7 @@ impl ContactSolver {
             }
             // An anchored foot's friction rows ask for −β·d/dt.
             if let (Some(beta), Some(Anchor::Held { material, ground })) =
-                (params.foot_anchor, self.anchors.get(pt.slot))
+                (params.foot_anchor, next.anchors.get(pt.slot))
             {
                 let b = pt.body;
                 let mut d = kin.pos[b] + kin.rot[b] * material - self.ground.rotation() * ground;
@@ -826,8 +858,8 @@ impl ContactSolver {
         let mu = params.friction;
         let mut lambda = [0.0; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
-            if self.warm_active[pt.slot] {
-                let [ln, la, lb] = self.warm[pt.slot];
+            if prev.warm_active[pt.slot] {
+                let [ln, la, lb] = prev.warm[pt.slot];
                 let (la, lb) = clip_disc(la, lb, mu * ln);
                 lambda[3 * i] = ln;
                 lambda[3 * i + 1] = la;
@@ -837,8 +869,8 @@ impl ContactSolver {
         let limit_slot = |j: usize, sign: f64| FEET + 8 * BOXES + 2 * j + usize::from(sign < 0.0);
         for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
             let slot = limit_slot(j, sign);
-            if self.warm_active[slot] {
-                lambda[3 * n + l] = self.warm[slot][0];
+            if prev.warm_active[slot] {
+                lambda[3 * n + l] = prev.warm[slot][0];
             }
         }
         let problem = Problem {
@@ -921,16 +953,16 @@ impl ContactSolver {
         for (x, d) in v.iter_mut().zip(&dv) {
             *x += d;
         }
-        self.warm_active = [false; SLOTS];
+        next.warm_active = [false; SLOTS];
         for (i, pt) in points[..n].iter().enumerate() {
             let imp = [lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]];
-            self.warm[pt.slot] = imp;
-            self.warm_active[pt.slot] = true;
+            next.warm[pt.slot] = imp;
+            next.warm_active[pt.slot] = true;
             if pt.slot < FEET {
                 out.impulse[pt.slot] = imp;
                 // A foot that pushed keeps its anchor (or gets one next step); one at the
                 // Coulomb limit slides and its anchor follows it.
-                let a = &mut self.anchors[pt.slot];
+                let a = &mut next.anchors[pt.slot];
                 if params.foot_anchor.is_none() || imp[0] <= 0.0 {
                     *a = Anchor::Free;
                 } else if imp[1].hypot(imp[2]) >= 0.98 * mu * imp[0] || *a == Anchor::Free {
@@ -943,12 +975,12 @@ impl ContactSolver {
         for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
             let slot = limit_slot(j, sign);
             let imp = lambda[3 * n + l];
-            self.warm[slot] = [imp, 0.0, 0.0];
-            self.warm_active[slot] = true;
+            next.warm[slot] = [imp, 0.0, 0.0];
+            next.warm_active[slot] = true;
             out.limit_impulse[j] = sign * imp;
         }
         out.iterations = sweeps;
-        self.last = out;
+        next.last = out;
         out
     }
 }
@@ -977,15 +1009,6 @@ thread_local! {
             newton: active_set::Work::ZERO,
         })
     };
-}
-
-/// The warm start of a [`ContactSolver`] (to undo a failed step).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WarmStart {
-    last: Contacts,
-    impulse: [[f64; 3]; SLOTS],
-    active: [bool; SLOTS],
-    anchors: [Anchor; FEET],
 }
 
 /// The ground with a plane's normal normalised.

@@ -13,12 +13,19 @@ use crate::error::Result;
 
 /// The mass matrix at the kinematic state `kin` (only its transforms are read).
 pub fn mass_matrix(model: &TreeModel, kin: &Kinematics, arm: &ArmatureTerms) -> GenMat {
+    let mut h = [[0.0; NV]; NV];
+    mass_matrix_into(model, kin, arm, &mut h);
+    h
+}
+
+/// [`mass_matrix`] into `h` (every entry written).
+pub fn mass_matrix_into(model: &TreeModel, kin: &Kinematics, arm: &ArmatureTerms, h: &mut GenMat) {
     let mut ic = model.inertia;
     for b in (1..NB).rev() {
         let up = ic[b].to_parent(&kin.x_parent[b]);
         ic[model.parent[b]] += up;
     }
-    let mut h = [[0.0; NV]; NV];
+    *h = [[0.0; NV]; NV];
     for b in 1..NB {
         let j = body_joint(b);
         let i = BASE_DOFS + j;
@@ -56,8 +63,7 @@ pub fn mass_matrix(model: &TreeModel, kin: &Kinematics, arm: &ArmatureTerms) -> 
             h[d][e] = x;
         }
     }
-    arm.add_to_matrix(&mut h);
-    h
+    arm.add_to_matrix(h);
 }
 
 /// The mass matrix at configuration `q`, armature included if the model has one.

@@ -79,8 +79,6 @@ pub fn normalize_quaternion(q: &mut [f64; NQ]) {
 impl Kinematics {
     /// Forward kinematics at configuration `q` and velocity `v`.
     pub fn new(model: &TreeModel, q: &[f64; NQ], v: &[f64; NV]) -> Kinematics {
-        let r0 = trunk_rotation(q);
-        let p0 = Vec3::new(q[0], q[1], q[2]);
         let mut k = Kinematics {
             x_parent: [Transform::IDENTITY; NB],
             rot: [Mat3::identity(); NB],
@@ -89,10 +87,21 @@ impl Kinematics {
             bias_acc: [Motion::ZERO; NB],
             qd: [0.0; NJ],
         };
+        k.update(model, q, v);
+        k
+    }
+
+    /// Overwrite every field with the kinematics at `q` and `v`, as [`Kinematics::new`] would
+    /// (in place: no 4 kB copy per refresh).
+    pub fn update(&mut self, model: &TreeModel, q: &[f64; NQ], v: &[f64; NV]) {
+        let k = self;
+        let r0 = trunk_rotation(q);
+        let p0 = Vec3::new(q[0], q[1], q[2]);
         k.x_parent[0] = Transform::from_pose(&r0, &p0);
         k.rot[0] = r0;
         k.pos[0] = p0;
         k.vel[0] = trunk_velocity(v);
+        k.bias_acc[0] = Motion::ZERO;
         k.qd.copy_from_slice(&v[BASE_DOFS..]);
         for b in 1..NB {
             let j = body_joint(b);
@@ -109,7 +118,6 @@ impl Kinematics {
             k.vel[b] = vb;
             k.bias_acc[b] = vb.cross_motion(&vj);
         }
-        k
     }
 
     /// Each leg's foot point (the foot sphere's centre) in the world (m), `LEG_NAMES` order.

@@ -47,23 +47,52 @@ pub struct Ltdl {
 }
 
 impl Ltdl {
+    /// The factors of the identity matrix (L = I, D = I) along [`FLOATING_LEGS`]: a buffer for
+    /// [`Ltdl::factor_in_place`].
+    pub const IDENTITY: Ltdl = {
+        let mut l = [[0.0; NV]; NV];
+        let mut i = 0;
+        while i < NV {
+            l[i][i] = 1.0;
+            i += 1;
+        }
+        Ltdl {
+            l,
+            parent: FLOATING_LEGS,
+            inv_d: [1.0; NV],
+            floating_legs: true,
+        }
+    };
+
     /// Factorise `m` along the DoF parent array `parent` (λ(i) < i). Only the lower triangle's
     /// ancestor entries of `m` are read. An error if a pivot is not positive (M not positive
     /// definite).
     pub fn factor(m: &GenMat, parent: &[Option<usize>; NV]) -> Result<Ltdl> {
-        let mut h = *m;
-        let floating_legs = *parent == FLOATING_LEGS;
-        if floating_legs {
-            factor_floating_legs(&mut h)?;
-        } else {
-            factor_general(&mut h, parent)?;
-        }
-        Ok(Ltdl {
-            inv_d: std::array::from_fn(|i| 1.0 / h[i][i]),
-            l: h,
+        let mut f = Ltdl {
+            l: *m,
             parent: *parent,
-            floating_legs,
-        })
+            inv_d: [0.0; NV],
+            floating_legs: false,
+        };
+        f.factor_in_place(parent)?;
+        Ok(f)
+    }
+
+    /// Factorise the matrix held in [`Ltdl::l`] (its lower triangle's ancestor entries) along
+    /// `parent`, in place: [`Ltdl::factor`] without copying the matrix in and the factors out.
+    /// On an error the factors are not usable.
+    pub fn factor_in_place(&mut self, parent: &[Option<usize>; NV]) -> Result<()> {
+        self.floating_legs = *parent == FLOATING_LEGS;
+        self.parent = *parent;
+        if self.floating_legs {
+            factor_floating_legs(&mut self.l)?;
+        } else {
+            factor_general(&mut self.l, parent)?;
+        }
+        for (i, d) in self.inv_d.iter_mut().enumerate() {
+            *d = 1.0 / self.l[i][i];
+        }
+        Ok(())
     }
 
     /// Solve M·x = b: [`Ltdl::finish`] of [`Ltdl::half_solve`].
@@ -77,6 +106,12 @@ impl Ltdl {
     /// support of b and its ancestors).
     pub fn half_solve(&self, b: &GenVec) -> GenVec {
         let mut x = *b;
+        self.half_solve_in_place(&mut x);
+        x
+    }
+
+    /// [`Ltdl::half_solve`] in place: `x` holds b and becomes y.
+    pub fn half_solve_in_place(&self, x: &mut GenVec) {
         if self.floating_legs {
             const T: usize = BASE_DOFS;
             let l = &self.l;
@@ -102,7 +137,7 @@ impl Ltdl {
                     x[j] -= li[j] * xi;
                 }
             }
-            return x;
+            return;
         }
         for i in (0..NV).rev() {
             let mut j = self.parent[i];
@@ -111,7 +146,6 @@ impl Ltdl {
                 j = self.parent[jj];
             }
         }
-        x
     }
 
     /// x = L⁻¹·D⁻¹·y, the second half of a solve (see [`Ltdl::half_solve`]).

@@ -27,7 +27,7 @@
 
 use super::armature::ArmatureTerms;
 use super::contact::{ContactParams, ContactSolver, Contacts};
-use super::crba::mass_matrix;
+use super::crba::mass_matrix_into;
 use super::ground::TreeGround;
 use super::kinematics::{Kinematics, trunk_rotation};
 use super::ltdl::Ltdl;
@@ -76,6 +76,23 @@ pub fn integrate(q: &[f64; NQ], v: &GenVec, dt: f64) -> [f64; NQ] {
 /// trunk's 6×6 block of M while the trunk is fixed (see the module doc): 10¹² times the trunk's
 /// mass.
 pub const FIXED_TRUNK_INERTIA: f64 = 1.0e12;
+
+/// A step's large work arrays, one set per thread ([`STEP_SCRATCH`]) so that no stepper holds
+/// them and none is copied per step: the mass matrix at the start of the step and, per pass,
+/// its copy with the servos' implicit terms factorised in place.
+struct StepScratch {
+    h0: GenMat,
+    factors: Ltdl,
+}
+
+thread_local! {
+    static STEP_SCRATCH: std::cell::RefCell<StepScratch> = const {
+        std::cell::RefCell::new(StepScratch {
+            h0: [[0.0; NV]; NV],
+            factors: Ltdl::IDENTITY,
+        })
+    };
+}
 
 /// The tree with its state, ground and contact solver, stepped at a fixed dt.
 #[derive(Debug, Clone)]
@@ -285,7 +302,7 @@ impl TreeStepper {
 
     /// Recompute the kept kinematics after a change of (q, v).
     fn refresh_kinematics(&mut self) {
-        self.kin = Kinematics::new(&self.model, &self.q, &self.v);
+        self.kin.update(&self.model, &self.q, &self.v);
     }
 
     /// One step under the generalized force `tau` (trunk force and moment in trunk
@@ -307,14 +324,23 @@ impl TreeStepper {
         self.advance(tau, Some(servos))
     }
 
-    fn advance(&mut self, tau: &GenVec, mut servos: Option<&mut TreeServos>) -> Result<Contacts> {
+    fn advance(&mut self, tau: &GenVec, servos: Option<&mut TreeServos>) -> Result<Contacts> {
+        STEP_SCRATCH.with_borrow_mut(|scratch| self.advance_with(tau, servos, scratch))
+    }
+
+    fn advance_with(
+        &mut self,
+        tau: &GenVec,
+        mut servos: Option<&mut TreeServos>,
+        scratch: &mut StepScratch,
+    ) -> Result<Contacts> {
         let m = &self.model;
         let kin = &self.kin;
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
-        let h0 = mass_matrix(m, kin, &arm);
+        let StepScratch { h0, factors } = scratch;
+        mass_matrix_into(m, kin, &arm, h0);
         let bias = bias_forces(m, kin, &arm);
         let rhs0: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
-        let last = self.contacts.warm_start();
         self.contacts.set_time(self.time, self.dt);
         let joints: [f64; NJ] = std::array::from_fn(|j| self.q[7 + j]);
         if let Some(s) = servos.as_mut() {
@@ -322,22 +348,24 @@ impl TreeStepper {
         }
         // A servo whose implicit torque leaves its bounds is forced explicit at the bound and
         // the step solved again from the same start (`servo_implicit`, "Saturation within the
-        // step"): the forced set grows each pass, so NJ re-solves at most.
+        // step"): the forced set grows each pass, so NJ re-solves at most. Each pass's contact
+        // solve starts from the committed warm start; the last pass's is committed below.
         let mut pass = 0;
         let (v, contacts) = loop {
-            let (mut h, mut rhs) = (h0, rhs0);
+            factors.l = *h0;
+            let mut rhs = rhs0;
             if let Some(s) = servos.as_mut() {
-                s.load(m, &self.q, &self.v, &arm, self.dt, &mut h, &mut rhs)?;
+                s.load(m, &self.q, &self.v, &arm, self.dt, &mut factors.l, &mut rhs)?;
             }
             if self.fixed_trunk {
-                fix_trunk_block(&mut h, &mut rhs);
+                fix_trunk_block(&mut factors.l, &mut rhs);
             }
-            let factors = Ltdl::factor(&h, &m.dof_parent)?;
+            factors.factor_in_place(&m.dof_parent)?;
             let acc = factors.solve(&rhs);
             let mut v: GenVec = std::array::from_fn(|i| self.v[i] + self.dt * acc[i]);
             let contacts = self
                 .contacts
-                .solve(m, &joints, kin, &factors, self.dt, &mut v);
+                .solve(m, &joints, kin, factors, self.dt, &mut v);
             if self.fixed_trunk {
                 v[..BASE_DOFS].fill(0.0);
             }
@@ -348,11 +376,9 @@ impl TreeStepper {
             if !resolve {
                 break (v, contacts);
             }
-            self.contacts.restore(last);
             pass += 1;
         };
         if self.fixed_trunk && contacts.link_impulse[0] != 0.0 {
-            self.contacts.restore(last);
             return Err(Error::InvalidParameter {
                 name: "fixed_trunk".to_string(),
                 message: format!(
@@ -367,11 +393,11 @@ impl TreeStepper {
             q[..7].copy_from_slice(&self.q[..7]);
         }
         if q.iter().chain(&v).any(|x| !x.is_finite()) {
-            self.contacts.restore(last);
             return Err(Error::Unstable {
                 message: "the tree's state is not finite after a step".to_string(),
             });
         }
+        self.contacts.commit();
         self.q = q;
         self.v = v;
         self.refresh_kinematics();
