@@ -15,8 +15,12 @@
 //!   slip velocity, ρ the inverse of its tangential block's mean diagonal): the sliding branch
 //!   of Alart and Curnier's function, smooth where the answer slips slowly, unlike
 //!   λ_t = −μ·λ_n·u_t/|u_t|. It is solved by Newton's method with a backtracking line search,
-//!   at most [`NEWTON_STEPS`] steps, from the iterate's λ_t put on the disc's edge; when the
-//!   line search finds no decrease (|F| at its rounding floor) the iterate goes to the check.
+//!   at most [`NEWTON_STEPS`] steps, from the iterate's λ_t put on the disc's edge. It stops
+//!   when a step is within the tolerance, or when F after a step is within [`SETTLED`] of the
+//!   check's bounds (each zero-velocity row |F_r| ≤ SETTLED·`tolerance`·A_rr, each friction row
+//!   |F_r| ≤ SETTLED·`tolerance`): near the answer Newton's error squares each step, so the
+//!   step after that one would move λ by far less than the tolerance. When the line search
+//!   finds no decrease (|F| at its rounding floor) the iterate goes to the check.
 //! - The answer is accepted only if it satisfies every condition of the problem: the active
 //!   normal and limit impulses ≥ 0, the sticking impulses inside the disc, each sliding
 //!   contact's friction opposing its slip and within the tolerance of μ·λ_n·z/|z|, and every
@@ -48,6 +52,10 @@ const REGULARISATION: f64 = 1e-11;
 const NEWTON_STEPS: usize = 12;
 /// The most halvings of a Newton step.
 const LINE_SEARCH: usize = 6;
+/// The share of the check's bounds within which F stops Newton's method (module doc); below 1,
+/// so that the zero-velocity rows' regularisation, up to REGULARISATION·λ·A_rr, stays inside
+/// the check's bound.
+const SETTLED: f64 = 0.1;
 /// The most guesses one exact solve tries.
 const GUESSES: usize = 6;
 
@@ -216,8 +224,9 @@ fn newton(
     let (mut f, mut u) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
     let mut norm = sys.residual(&x, &mut u, &mut f)?;
     sys.jacobian(&x, &u, jac)?;
+    let (mut dx, mut x_try) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
     for _ in 0..NEWTON_STEPS {
-        let mut dx = f;
+        dx[..k].copy_from_slice(&f[..k]);
         lu_solve(jac, &mut dx, k)?;
         let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !sliding || size <= p.tolerance {
@@ -229,7 +238,6 @@ fn newton(
         }
         // Backtracking on |F|² (Armijo), halving the step at most LINE_SEARCH times.
         let mut t = 1.0;
-        let mut x_try = x;
         let mut accepted = None;
         for _ in 0..=LINE_SEARCH {
             for e in 0..k {
@@ -251,7 +259,13 @@ fn newton(
             return Some(out);
         };
         norm = n;
-        x = x_try;
+        x[..k].copy_from_slice(&x_try[..k]);
+        if sys.settled(&f, p.tolerance) {
+            for (e, &re) in idx.iter().enumerate() {
+                out[re] = x[e];
+            }
+            return Some(out);
+        }
         sys.jacobian(&x, &u, jac)?;
     }
     None
@@ -285,6 +299,19 @@ impl System<'_> {
             f[e] = x[e] - self.mu * x[ea - 1] * hat[e - ea];
         }
         Some(f[..k].iter().map(|v| v * v).sum())
+    }
+
+    /// Whether F (`f`, from [`System::residual`]) is within [`SETTLED`] of the check's bounds
+    /// (module doc).
+    fn settled(&self, f: &[f64; MAX_ROWS], tolerance: f64) -> bool {
+        let k = self.k;
+        (0..k).all(|e| {
+            let bound = match self.friction[e] {
+                Some(_) => tolerance,
+                None => tolerance * self.sub[e * k + e],
+            };
+            f[e].abs() <= SETTLED * bound
+        })
     }
 
     /// The slip scale ρ (the inverse of the tangential block's mean diagonal), ẑ and |z| of
