@@ -679,8 +679,8 @@ impl ContactSolver {
             n += 1;
         }
         if params.link_collisions {
-            // The link-corner candidates of the step.
-            let mut candidates = [Point::NONE; 8 * BOXES];
+            // The link-corner candidates of the step (the first m of the work array).
+            let candidates = &mut scratch.candidates;
             let mut m = 0;
             for (i, b) in params.boxes.iter().enumerate() {
                 let (rot, pos) = (kin.rot[b.body], kin.pos[b.body]);
@@ -775,6 +775,7 @@ impl ContactSolver {
             half,
             delassus,
             newton,
+            ..
         } = scratch;
         let mut row_leg = [None; MAX_ROWS];
         for (i, pt) in points[..n].iter().enumerate() {
@@ -785,10 +786,11 @@ impl ContactSolver {
             let leg = pt.body.checked_sub(1).map(|b| b / 3);
             for (k, d) in [nrm, t1, t2].iter().enumerate() {
                 let r = 3 * i + k;
-                let row = project(&cols, d);
-                half[r] = factors.half_solve(&row);
+                let row = &mut half[r];
+                *row = project(&cols, d);
+                w[r] = dot(row, v) - d.dot(&vs);
+                factors.half_solve_in_place(row);
                 row_leg[r] = leg;
-                w[r] = dot(&row, v) - d.dot(&vs);
             }
             if !soft {
                 w[3 * i] += bias(pt.at.gap);
@@ -806,9 +808,10 @@ impl ContactSolver {
         }
         for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
             let r = 3 * n + l;
-            let mut row = [0.0; NV];
+            let row = &mut half[r];
+            *row = [0.0; NV];
             row[BASE_DOFS + j] = sign;
-            half[r] = factors.half_solve(&row);
+            factors.half_solve_in_place(row);
             row_leg[r] = Some(j / 3);
             w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
@@ -992,10 +995,11 @@ const RETRY: usize = 4;
 /// How many rejected active sets a solve remembers, so as not to try them again.
 const REJECTED: usize = 4;
 
-/// A solve's large work arrays (L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian),
-/// one set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
-/// writes every entry it reads.
+/// A solve's large work arrays (the link-corner candidates, L⁻ᵀ·Jᵀ, the Delassus matrix, the exact
+/// finish's Jacobian), one set per thread ([`SCRATCH`]) so that no env holds them and no solve
+/// clears them: a solve writes every entry it reads.
 struct Scratch {
+    candidates: [Point; 8 * BOXES],
     half: [GenVec; MAX_ROWS],
     delassus: [f64; MAX_ROWS * MAX_ROWS],
     newton: active_set::Work,
@@ -1004,6 +1008,7 @@ struct Scratch {
 thread_local! {
     static SCRATCH: RefCell<Scratch> = const {
         RefCell::new(Scratch {
+            candidates: [Point::NONE; 8 * BOXES],
             half: [[0.0; NV]; MAX_ROWS],
             delassus: [0.0; MAX_ROWS * MAX_ROWS],
             newton: active_set::Work::ZERO,
