@@ -147,6 +147,9 @@ pub(crate) fn solve(
     None
 }
 
+/// A sliding contact's slip scale ρ, ẑ and |z| ([`System::direction`]).
+type Slip = (f64, [f64; 2], f64);
+
 /// The system of one guess on its `k` unknowns (rows `idx`, ascending): A's block `sub`, the
 /// free velocities `w`, and each unknown's equation.
 struct System<'a> {
@@ -295,8 +298,14 @@ impl System<'_> {
                 f[e] = x[e];
                 continue;
             }
+            if e != ea {
+                // The t₂ row: done with its t₁ row.
+                continue;
+            }
             let (_, hat, _) = self.direction(x, u, ea)?;
-            f[e] = x[e] - self.mu * x[ea - 1] * hat[e - ea];
+            for c in 0..2 {
+                f[e + c] = x[e + c] - self.mu * x[ea - 1] * hat[c];
+            }
         }
         Some(f[..k].iter().map(|v| v * v).sum())
     }
@@ -316,12 +325,7 @@ impl System<'_> {
 
     /// The slip scale ρ (the inverse of the tangential block's mean diagonal), ẑ and |z| of
     /// the sliding contact whose t₁ row is at `ea`; `None` if z is zero.
-    fn direction(
-        &self,
-        x: &[f64; MAX_ROWS],
-        u: &[f64; MAX_ROWS],
-        ea: usize,
-    ) -> Option<(f64, [f64; 2], f64)> {
+    fn direction(&self, x: &[f64; MAX_ROWS], u: &[f64; MAX_ROWS], ea: usize) -> Option<Slip> {
         let (k, eb) = (self.k, ea + 1);
         let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
         let (za, zb) = (x[ea] - rho * u[ea], x[eb] - rho * u[eb]);
@@ -341,6 +345,8 @@ impl System<'_> {
         jac: &mut [f64; MAX_ROWS * MAX_ROWS],
     ) -> Option<()> {
         let k = self.k;
+        // The sliding contact of the last t₁ row and its (ρ, ẑ, |z|), for its t₂ row next.
+        let mut last: Option<(usize, Slip)> = None;
         for e in 0..k {
             let out = &mut jac[e * k..(e + 1) * k];
             let Some(ea) = self.friction[e] else {
@@ -353,7 +359,14 @@ impl System<'_> {
                 out[e] = 1.0;
                 continue;
             }
-            let (rho, hat, size) = self.direction(x, u, ea)?;
+            let (rho, hat, size) = match last {
+                Some((a, d)) if a == ea => d,
+                _ => {
+                    let d = self.direction(x, u, ea)?;
+                    last = Some((ea, d));
+                    d
+                }
+            };
             let (eb, en, c) = (ea + 1, ea - 1, e - ea);
             // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
             let proj = [
@@ -365,22 +378,15 @@ impl System<'_> {
                 &self.sub[eb * k..(eb + 1) * k],
             );
             let gain = self.mu * x[en] / size;
+            let dz = |v: usize| -rho * (proj[0] * rowa[v] + proj[1] * rowb[v]);
             for (v, d) in out.iter_mut().enumerate() {
-                let mut dz = -rho * (proj[0] * rowa[v] + proj[1] * rowb[v]);
-                if v == ea {
-                    dz += proj[0];
-                }
-                if v == eb {
-                    dz += proj[1];
-                }
-                *d = -gain * dz;
-                if v == e {
-                    *d += 1.0;
-                }
-                if v == en {
-                    *d -= self.mu * hat[c];
-                }
+                *d = -gain * dz(v);
             }
+            // The contact's own rows: the identity's terms (in the same order of operations).
+            out[ea] = -gain * (dz(ea) + proj[0]);
+            out[eb] = -gain * (dz(eb) + proj[1]);
+            out[e] += 1.0;
+            out[en] -= self.mu * hat[c];
         }
         Some(())
     }
