@@ -825,17 +825,22 @@ impl ContactSolver {
             let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
             for c in r..rows {
                 let hc = &half[c];
-                let dofs = match (sparse, row_leg[r], row_leg[c]) {
+                let x = if sparse {
+                    // The trunk's six DoFs, plus the leg's three if both rows are on it (else
+                    // the columns do not overlap there).
+                    let leg = match (row_leg[r], row_leg[c]) {
+                        (Some(lr), Some(lc)) if lr == lc => {
+                            let o = BASE_DOFS + 3 * lr;
+                            dot3(&scaled[o..o + 3], &hc[o..o + 3])
+                        }
+                        _ => 0.0,
+                    };
+                    dot6(&scaled[..BASE_DOFS], &hc[..BASE_DOFS]) + leg
+                } else {
                     // Any other λ: no row's support is known, every DoF.
-                    (false, ..) => BASE_DOFS..NV,
-                    (true, Some(lr), Some(lc)) if lr == lc => {
-                        BASE_DOFS + 3 * lr..BASE_DOFS + 3 * lr + 3
-                    }
-                    // Different legs, or a trunk row (its column is zero on the legs).
-                    _ => 0..0,
+                    active_set::dot(&scaled[..BASE_DOFS], &hc[..BASE_DOFS])
+                        + active_set::dot(&scaled[BASE_DOFS..], &hc[BASE_DOFS..])
                 };
-                let x = active_set::dot(&scaled[..BASE_DOFS], &hc[..BASE_DOFS])
-                    + active_set::dot(&scaled[dofs.clone()], &hc[dofs]);
                 a[r * rows + c] = x;
                 a[c * rows + r] = x;
             }
@@ -1025,6 +1030,23 @@ fn normalized(mut g: TreeGround) -> TreeGround {
         }
     }
     g
+}
+
+/// [`active_set::dot`] of the first six entries, unrolled: the same operations in the same order
+/// (four partial sums from 0, the fifth and sixth products added to the first two).
+#[inline(always)]
+fn dot6(a: &[f64], b: &[f64]) -> f64 {
+    let s0 = (0.0 + a[0] * b[0]) + a[4] * b[4];
+    let s1 = (0.0 + a[1] * b[1]) + a[5] * b[5];
+    let (s2, s3) = (0.0 + a[2] * b[2], 0.0 + a[3] * b[3]);
+    (s0 + s1) + (s2 + s3)
+}
+
+/// [`active_set::dot`] of the first three entries, unrolled likewise.
+#[inline(always)]
+fn dot3(a: &[f64], b: &[f64]) -> f64 {
+    let (s0, s1, s2) = (0.0 + a[0] * b[0], 0.0 + a[1] * b[1], 0.0 + a[2] * b[2]);
+    (s0 + s1) + (s2 + 0.0)
 }
 
 fn dot(a: &GenVec, b: &GenVec) -> f64 {
