@@ -261,12 +261,16 @@ impl BatchSim {
                 .zip(infos.iter_mut().zip(failures.iter_mut()))
                 .for_each(work);
         } else {
+            // One task per env: an env's step costs several times more when its links touch
+            // the ground, so rayon's default pieces of several envs left one thread idle at the
+            // end of a step (the results do not depend on the split).
             pool.install(|| {
                 envs.par_iter_mut()
                     .zip(obs.par_chunks_mut(OBS_SIZE))
                     .zip(reward_terms.par_chunks_mut(N_REWARD_TERMS))
                     .zip(actions.par_chunks(ACTION_SIZE))
                     .zip(infos.par_iter_mut().zip(failures.par_iter_mut()))
+                    .with_max_len(1)
                     .for_each(work)
             });
         }
