@@ -181,11 +181,18 @@ fn newton(
             k += 1;
         }
     }
-    let mut out = [0.0; MAX_ROWS];
     if k == 0 {
-        return Some(out);
+        return Some([0.0; MAX_ROWS]);
     }
     let idx = &idx[..k];
+    // The impulses of the unknowns `x`, on the problem's rows.
+    let scatter = |x: &[f64; MAX_ROWS]| {
+        let mut out = [0.0; MAX_ROWS];
+        for (e, &re) in idx.iter().enumerate() {
+            out[re] = x[e];
+        }
+        Some(out)
+    };
     let Work { jac, sub } = work;
     for (e, &re) in idx.iter().enumerate() {
         let row = &p.a[re * rows..(re + 1) * rows];
@@ -234,10 +241,10 @@ fn newton(
         let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
         if !sliding || size <= p.tolerance {
             // Linear (one step is the solution), or converged.
-            for (e, &re) in idx.iter().enumerate() {
-                out[re] = x[e] - dx[e];
+            for e in 0..k {
+                x[e] -= dx[e];
             }
-            return Some(out);
+            return scatter(&x);
         }
         // Backtracking on |F|² (Armijo), halving the step at most LINE_SEARCH times.
         let mut t = 1.0;
@@ -256,18 +263,12 @@ fn newton(
         }
         // No decrease: |F| is at its rounding floor (or the step is poor); `check` judges x.
         let Some(n) = accepted else {
-            for (e, &re) in idx.iter().enumerate() {
-                out[re] = x[e];
-            }
-            return Some(out);
+            return scatter(&x);
         };
         norm = n;
         x[..k].copy_from_slice(&x_try[..k]);
         if sys.settled(&f, p.tolerance) {
-            for (e, &re) in idx.iter().enumerate() {
-                out[re] = x[e];
-            }
-            return Some(out);
+            return scatter(&x);
         }
         sys.jacobian(&x, &u, jac)?;
     }

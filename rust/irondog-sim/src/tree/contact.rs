@@ -354,7 +354,7 @@ impl ContactParams {
 
 /// The contact state after a step: the four feet (`LEG_NAMES` order), the links and the joint
 /// limits.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Contacts {
     /// Whether each foot was a contact (gap below the margin) in the step.
     pub active: [bool; FEET],
@@ -383,8 +383,14 @@ pub struct Contacts {
     pub iterations: usize,
 }
 
+impl Default for Contacts {
+    fn default() -> Contacts {
+        Contacts::EMPTY
+    }
+}
+
 impl Contacts {
-    /// No contact: [`Contacts::default`] as a constant.
+    /// No contact (the default), as a constant.
     pub const EMPTY: Contacts = Contacts {
         active: [false; FEET],
         gap: [0.0; FEET],
@@ -595,7 +601,7 @@ impl ContactSolver {
     /// Forget the warm start (after the state is set from outside).
     pub fn reset(&mut self) {
         let c = &mut self.carry[self.committed];
-        c.last = Contacts::default();
+        c.last = Contacts::EMPTY;
         c.warm_active = [false; SLOTS];
         c.anchors = [Anchor::Free; FEET];
     }

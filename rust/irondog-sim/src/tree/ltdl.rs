@@ -70,9 +70,7 @@ impl Ltdl {
     pub fn factor(m: &GenMat, parent: &[Option<usize>; NV]) -> Result<Ltdl> {
         let mut f = Ltdl {
             l: *m,
-            parent: *parent,
-            inv_d: [0.0; NV],
-            floating_legs: false,
+            ..Ltdl::IDENTITY
         };
         f.factor_in_place(parent)?;
         Ok(f)
