@@ -15,12 +15,12 @@
 //!   slip velocity, ρ the inverse of its tangential block's mean diagonal): the sliding branch
 //!   of Alart and Curnier's function, smooth where the answer slips slowly, unlike
 //!   λ_t = −μ·λ_n·u_t/|u_t|. It is solved by Newton's method with a backtracking line search,
-//!   at most [`NEWTON_STEPS`] steps, from the iterate's λ_t put on the disc's edge. It stops
-//!   when a step is within the tolerance, or when F after a step is within [`SETTLED`] of the
-//!   check's bounds (each zero-velocity row |F_r| ≤ SETTLED·`tolerance`·A_rr, each friction row
-//!   |F_r| ≤ SETTLED·`tolerance`): near the answer Newton's error squares each step, so the
-//!   step after that one would move λ by far less than the tolerance. When the line search
-//!   finds no decrease (|F| at its rounding floor) the iterate goes to the check.
+//!   at most [`NEWTON_STEPS`] steps, from the iterate's λ_t put on the disc's edge, on the
+//!   friction unknowns alone (below). It stops when a step is within the tolerance, or when
+//!   each friction equation's residual is within [`SETTLED`]·`tolerance`: near the answer
+//!   Newton's error squares each step, so the step after that one would move λ by far less
+//!   than the tolerance. When the line search finds no decrease (the residual at its rounding
+//!   floor) the iterate goes to the check.
 //! - The answer is accepted only if it satisfies every condition of the problem: the active
 //!   normal and limit impulses ≥ 0, the sticking impulses inside the disc, each sliding
 //!   contact's friction opposing its slip and within the tolerance of μ·λ_n·z/|z|, and every
@@ -32,14 +32,21 @@
 //!   otherwise stick and open can alternate forever); a sticking contact outside the disc
 //!   slides; a sliding contact whose slip runs along its friction sticks; an open contact that
 //!   penetrates or an open limit overrun closes.
-//! - The system (one equation and one unknown per row of each pushing contact and active
-//!   limit) is solved by Gaussian elimination with partial pivoting, each zero-velocity row
-//!   regularised by 1e-11·A_rr (dependent rows, e.g. the four corners of a box face on the rigid
-//!   trunk, then have the minimum-norm answer); a pivot below 1e-15 of the largest entry rejects
-//!   the guess, and the check above (with every zero-velocity row's |velocity| ≤
+//! - The system has one equation and one unknown per row of each pushing contact and active
+//!   limit. The zero-velocity rows z (a sticking contact's three, a sliding contact's normal,
+//!   an active limit) are linear: K·x_z + A_zf·x_f + w_z = 0, with K = A_zz plus a
+//!   regularisation of 1e-11·A_rr on each diagonal entry (dependent rows, e.g. the four corners
+//!   of a box face on the rigid trunk, then have the minimum-norm answer). K is positive
+//!   definite, so it is factorised once per guess as L·D·Lᵀ without pivoting, and
+//!   x_z = y₀ − Y·x_f (y₀ = −K⁻¹·w_z, Y = K⁻¹·A_zf). The friction rows f of the sliding
+//!   contacts then see the slip velocity u_f = C·x_f + c₀ (C = A_ff − A_fz·Y, the Schur
+//!   complement) and λ_n = y₀ − Y·x_f on their normal rows: Newton's method runs on those two
+//!   unknowns per sliding contact (its Jacobian by Gaussian elimination with partial pivoting),
+//!   and with none the solve is the linear one alone. A pivot below 1e-15 of the largest entry
+//!   rejects the guess, and the check above (with every zero-velocity row's |velocity| ≤
 //!   `tolerance`·A_rr) judges the answer's accuracy.
 
-use super::contact::MAX_ROWS;
+use super::contact::{MAX_CONTACTS, MAX_ROWS};
 
 /// The relative pivot below which the system counts as singular.
 const PIVOT: f64 = 1e-15;
@@ -52,9 +59,9 @@ const REGULARISATION: f64 = 1e-11;
 const NEWTON_STEPS: usize = 12;
 /// The most halvings of a Newton step.
 const LINE_SEARCH: usize = 6;
-/// The share of the check's bounds within which F stops Newton's method (module doc); below 1,
-/// so that the zero-velocity rows' regularisation, up to REGULARISATION·λ·A_rr, stays inside
-/// the check's bound.
+/// The share of the check's friction bound (`tolerance`) within which the friction residual
+/// stops Newton's method (module doc); below 1, so that the rounding of the zero-velocity
+/// rows' elimination has room inside the check's bounds.
 const SETTLED: f64 = 0.1;
 /// The most guesses one exact solve tries.
 const GUESSES: usize = 6;
@@ -109,18 +116,27 @@ pub(crate) fn guess(p: &Problem, lambda: &[f64; MAX_ROWS]) -> Guess {
     g
 }
 
-/// The exact solve's work arrays: the Newton Jacobian and A's block on the unknowns, `k` × `k`
-/// row-major each (their first k² entries), written before they are read.
+/// The most friction unknowns: two per contact.
+const MAX_FRICTION: usize = 2 * MAX_CONTACTS;
+
+/// The exact solve's work arrays, written before they are read: the factors of A's
+/// regularised block on the zero-velocity unknowns (`nz` × `nz`, row-major), the solves
+/// K⁻¹·A_zf against the friction unknowns' columns (`nz` × `nf`), and the reduced system's
+/// C (`nf` × `nf`) and Newton Jacobian.
 pub(crate) struct Work {
+    factors: [f64; MAX_ROWS * MAX_ROWS],
+    y: [f64; MAX_ROWS * MAX_FRICTION],
+    c: [f64; MAX_FRICTION * MAX_FRICTION],
     jac: [f64; MAX_ROWS * MAX_ROWS],
-    sub: [f64; MAX_ROWS * MAX_ROWS],
 }
 
 impl Work {
     /// Zeroed work arrays.
     pub(crate) const ZERO: Work = Work {
+        factors: [0.0; MAX_ROWS * MAX_ROWS],
+        y: [0.0; MAX_ROWS * MAX_FRICTION],
+        c: [0.0; MAX_FRICTION * MAX_FRICTION],
         jac: [0.0; MAX_ROWS * MAX_ROWS],
-        sub: [0.0; MAX_ROWS * MAX_ROWS],
     };
 }
 
@@ -147,20 +163,27 @@ pub(crate) fn solve(
     None
 }
 
-/// A sliding contact's slip scale ρ, ẑ and |z| ([`System::direction`]).
-type Slip = (f64, [f64; 2], f64);
-
-/// The system of one guess on its `k` unknowns (rows `idx`, ascending): A's block `sub`, the
-/// free velocities `w`, and each unknown's equation.
-struct System<'a> {
-    sub: &'a [f64],
-    w: [f64; MAX_ROWS],
-    /// Per unknown: `None` for a zero velocity, else `Some(e_a)` for a sliding contact's
-    /// friction row, e_a the position of its t₁ row (t₂ at e_a + 1, the normal at e_a − 1).
-    friction: [Option<usize>; MAX_ROWS],
-    k: usize,
+/// The sliding contacts' friction equations reduced to their own unknowns x_f (module doc):
+/// the slip velocities u_f = C·x_f + c₀ and each sliding contact's normal impulse
+/// λ_n = n₀ − Y_n·x_f.
+struct Reduced<'a> {
+    /// C, `nf` × `nf` row-major.
+    c: &'a [f64],
+    c0: [f64; MAX_FRICTION],
+    /// K⁻¹·A_zf, `nz` × `nf` row-major: row `normal[j]` is Y_n of sliding contact j.
+    y: &'a [f64],
+    /// K⁻¹·(−w_z): the zero-velocity unknowns at x_f = 0.
+    y0: [f64; MAX_ROWS],
+    /// Per sliding contact (the friction unknowns 2j, 2j + 1): its normal's zero-velocity
+    /// unknown and its slip scale ρ.
+    normal: [usize; MAX_CONTACTS],
+    rho: [f64; MAX_CONTACTS],
+    nf: usize,
     mu: f64,
 }
+
+/// A sliding contact's λ_n, ẑ and |z| at an x_f ([`Reduced::residual`]).
+type Slip = (f64, [f64; 2], f64);
 
 /// The impulses on the guess `g`, by Newton's method from `lambda`, or `None` if the system is
 /// singular or a sliding contact's impulses do not settle in [`NEWTON_STEPS`].
@@ -171,89 +194,153 @@ fn newton(
     work: &mut Work,
 ) -> Option<[f64; MAX_ROWS]> {
     let rows = p.rows;
-    // The unknowns: each row of a pushing contact (its three impulses) and each active limit.
-    let mut idx = [0usize; MAX_ROWS];
-    let mut k = 0;
+    // The unknowns: the zero-velocity rows `zi` (a pushing contact's normal, a sticking
+    // contact's three rows, an active limit) and the sliding contacts' friction rows `fi` (with
+    // μ = 0 their impulses are zero and no unknowns).
+    let (mut zi, mut nz) = ([0usize; MAX_ROWS], 0);
+    let (mut fi, mut nf) = ([0usize; MAX_FRICTION], 0);
+    let mut normal = [0usize; MAX_CONTACTS];
     for r in 0..rows {
-        let pushing = r < 3 * p.contacts && g.rows >> (r - r % 3) & 1 == 1;
-        if pushing || (r >= 3 * p.contacts && g.rows >> r & 1 == 1) {
-            idx[k] = r;
-            k += 1;
+        let zero_velocity = if r < 3 * p.contacts {
+            let i = r / 3;
+            if g.rows >> (3 * i) & 1 == 0 {
+                false
+            } else if r % 3 != 0 && g.slide >> i & 1 == 1 {
+                if p.mu > 0.0 {
+                    fi[nf] = r;
+                    nf += 1;
+                }
+                false
+            } else {
+                if r % 3 == 0 && g.slide >> i & 1 == 1 && p.mu > 0.0 {
+                    normal[nf / 2] = nz;
+                }
+                true
+            }
+        } else {
+            g.rows >> r & 1 == 1
+        };
+        if zero_velocity {
+            zi[nz] = r;
+            nz += 1;
         }
     }
-    if k == 0 {
-        return Some([0.0; MAX_ROWS]);
+    let (zi, fi) = (&zi[..nz], &fi[..nf]);
+    let Work { factors, y, c, jac } = work;
+    // K = A_zz + REGULARISATION·diag(A_zz) = L·D·Lᵀ.
+    for (e, &re) in zi.iter().enumerate() {
+        let row = &p.a[re * rows..(re + 1) * rows];
+        for (s, &ru) in factors[e * nz..(e + 1) * nz].iter_mut().zip(zi) {
+            *s = row[ru];
+        }
+        factors[e * nz + e] += REGULARISATION * row[re];
     }
-    let idx = &idx[..k];
-    // The impulses of the unknowns `x`, on the problem's rows.
-    let scatter = |x: &[f64; MAX_ROWS]| {
+    ldlt(&mut factors[..nz * nz], nz)?;
+    let k = &factors[..nz * nz];
+    let mut y0 = [0.0; MAX_ROWS];
+    for (e, &re) in zi.iter().enumerate() {
+        y0[e] = -p.w[re];
+    }
+    ldlt_solve(k, nz, &mut y0);
+    let scatter = |xz: &[f64; MAX_ROWS], xf: &[f64; MAX_FRICTION]| {
         let mut out = [0.0; MAX_ROWS];
-        for (e, &re) in idx.iter().enumerate() {
-            out[re] = x[e];
+        for (e, &re) in zi.iter().enumerate() {
+            out[re] = xz[e];
+        }
+        for (e, &re) in fi.iter().enumerate() {
+            out[re] = xf[e];
         }
         Some(out)
     };
-    let Work { jac, sub } = work;
-    for (e, &re) in idx.iter().enumerate() {
-        let row = &p.a[re * rows..(re + 1) * rows];
-        for (s, &ru) in sub[e * k..(e + 1) * k].iter_mut().zip(idx) {
-            *s = row[ru];
+    if nf == 0 {
+        // Linear: the zero-velocity rows alone.
+        return scatter(&y0, &[0.0; MAX_FRICTION]);
+    }
+    // Y = K⁻¹·A_zf, column by column; C = A_ff − A_fz·Y and c₀ = w_f + A_fz·y₀.
+    for (s, &rs) in fi.iter().enumerate() {
+        let mut col = [0.0; MAX_ROWS];
+        for (e, &re) in zi.iter().enumerate() {
+            col[e] = p.a[re * rows + rs];
+        }
+        ldlt_solve(k, nz, &mut col);
+        for e in 0..nz {
+            y[e * nf + s] = col[e];
         }
     }
-    let mut sys = System {
-        sub: &sub[..k * k],
-        w: [0.0; MAX_ROWS],
-        friction: [None; MAX_ROWS],
-        k,
+    let y = &y[..nz * nf];
+    let mut c0 = [0.0; MAX_FRICTION];
+    for (q, &rq) in fi.iter().enumerate() {
+        let row = &p.a[rq * rows..(rq + 1) * rows];
+        let mut a_fz = [0.0; MAX_ROWS];
+        for (e, &re) in zi.iter().enumerate() {
+            a_fz[e] = row[re];
+        }
+        for (s, &rs) in fi.iter().enumerate() {
+            let mut v = row[rs];
+            for e in 0..nz {
+                v -= a_fz[e] * y[e * nf + s];
+            }
+            c[q * nf + s] = v;
+        }
+        c0[q] = p.w[rq] + dot(&a_fz[..nz], &y0[..nz]);
+    }
+    let mut rho = [0.0; MAX_CONTACTS];
+    for j in 0..nf / 2 {
+        rho[j] = slip_scale(p, fi[2 * j] / 3);
+    }
+    let sys = Reduced {
+        c: &c[..nf * nf],
+        c0,
+        y,
+        y0,
+        normal,
+        rho,
+        nf,
         mu: p.mu,
     };
-    let mut x = [0.0; MAX_ROWS];
-    for (e, &re) in idx.iter().enumerate() {
-        sys.w[e] = p.w[re];
-        x[e] = lambda[re];
-        let contact = re / 3;
-        if re < 3 * p.contacts && re % 3 != 0 && g.slide >> contact & 1 == 1 {
-            sys.friction[e] = Some(e + 1 - re % 3);
-        }
-    }
     // A sliding contact starts on the disc's edge, along its iterate's friction.
-    if p.mu > 0.0 {
-        for e in 0..k {
-            if sys.friction[e] == Some(e) {
-                let norm = (x[e] * x[e] + x[e + 1] * x[e + 1]).sqrt();
-                if norm.is_nan() || norm <= 0.0 {
-                    return None;
-                }
-                let r = p.mu * x[e - 1].max(0.0) / norm;
-                x[e] *= r;
-                x[e + 1] *= r;
-            }
+    let mut x = [0.0; MAX_FRICTION];
+    for j in 0..nf / 2 {
+        let (ra, rb) = (fi[2 * j], fi[2 * j + 1]);
+        let (la, lb) = (lambda[ra], lambda[rb]);
+        let norm = (la * la + lb * lb).sqrt();
+        if norm.is_nan() || norm <= 0.0 {
+            return None;
         }
+        let r = p.mu * lambda[ra - 1].max(0.0) / norm;
+        x[2 * j] = la * r;
+        x[2 * j + 1] = lb * r;
     }
-    let sliding = g.slide != 0 && p.mu > 0.0;
-    let (mut f, mut u) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
-    let mut norm = sys.residual(&x, &mut u, &mut f)?;
-    sys.jacobian(&x, &u, jac)?;
-    let (mut dx, mut x_try) = ([0.0; MAX_ROWS], [0.0; MAX_ROWS]);
-    for _ in 0..NEWTON_STEPS {
-        dx[..k].copy_from_slice(&f[..k]);
-        lu_solve(jac, &mut dx, k)?;
-        let size = dx[..k].iter().fold(0.0f64, |m, d| m.max(d.abs()));
-        if !sliding || size <= p.tolerance {
-            // Linear (one step is the solution), or converged.
-            for e in 0..k {
-                x[e] -= dx[e];
-            }
-            return scatter(&x);
+    let mut f = [0.0; MAX_FRICTION];
+    let mut slips = [(0.0, [0.0; 2], 0.0); MAX_CONTACTS];
+    let mut norm = sys.residual(&x, &mut f, &mut slips)?;
+    sys.jacobian(&slips, jac);
+    let (mut dx, mut x_try) = ([0.0; MAX_FRICTION], [0.0; MAX_FRICTION]);
+    let finish = |xf: &[f64; MAX_FRICTION]| {
+        let mut xz = y0;
+        for e in 0..nz {
+            xz[e] -= dot(&y[e * nf..(e + 1) * nf], &xf[..nf]);
         }
-        // Backtracking on |F|² (Armijo), halving the step at most LINE_SEARCH times.
+        scatter(&xz, xf)
+    };
+    for _ in 0..NEWTON_STEPS {
+        dx[..nf].copy_from_slice(&f[..nf]);
+        lu_solve(jac, &mut dx, nf)?;
+        let size = dx[..nf].iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        if size <= p.tolerance {
+            for q in 0..nf {
+                x[q] -= dx[q];
+            }
+            return finish(&x);
+        }
+        // Backtracking on |G|² (Armijo), halving the step at most LINE_SEARCH times.
         let mut t = 1.0;
         let mut accepted = None;
         for _ in 0..=LINE_SEARCH {
-            for e in 0..k {
-                x_try[e] = x[e] - t * dx[e];
+            for q in 0..nf {
+                x_try[q] = x[q] - t * dx[q];
             }
-            if let Some(n) = sys.residual(&x_try, &mut u, &mut f)
+            if let Some(n) = sys.residual(&x_try, &mut f, &mut slips)
                 && n <= (1.0 - 1e-4 * t) * norm
             {
                 accepted = Some(n);
@@ -261,135 +348,128 @@ fn newton(
             }
             t *= 0.5;
         }
-        // No decrease: |F| is at its rounding floor (or the step is poor); `check` judges x.
+        // No decrease: |G| is at its rounding floor (or the step is poor); `check` judges x.
         let Some(n) = accepted else {
-            return scatter(&x);
+            return finish(&x);
         };
         norm = n;
-        x[..k].copy_from_slice(&x_try[..k]);
-        if sys.settled(&f, p.tolerance) {
-            return scatter(&x);
+        x[..nf].copy_from_slice(&x_try[..nf]);
+        if f[..nf].iter().all(|v| v.abs() <= SETTLED * p.tolerance) {
+            return finish(&x);
         }
-        sys.jacobian(&x, &u, jac)?;
+        sys.jacobian(&slips, jac);
     }
     None
 }
 
-impl System<'_> {
-    /// The velocities A·x + w of the unknowns into `u` and F(x) into `f` (a zero velocity per
-    /// row, regularised by REGULARISATION·A_rr·λ_r; a sliding contact's friction rows
-    /// λ_t − μ·λ_n·ẑ = 0 with z = λ_t − ρ·u_t, ẑ = z/|z|); returns |F|², or `None` if a
-    /// sliding contact's z is zero.
+impl Reduced<'_> {
+    /// G(x_f) into `f` (each sliding contact's λ_t − μ·λ_n·ẑ, z = λ_t − ρ·u_t) and each
+    /// contact's (λ_n, ẑ, |z|) into `slips`; returns |G|², or `None` if a z is zero.
     fn residual(
         &self,
-        x: &[f64; MAX_ROWS],
-        u: &mut [f64; MAX_ROWS],
-        f: &mut [f64; MAX_ROWS],
+        x: &[f64; MAX_FRICTION],
+        f: &mut [f64; MAX_FRICTION],
+        slips: &mut [Slip; MAX_CONTACTS],
     ) -> Option<f64> {
-        let k = self.k;
-        for e in 0..k {
-            u[e] = self.w[e] + dot(&self.sub[e * k..(e + 1) * k], &x[..k]);
+        let nf = self.nf;
+        for j in 0..nf / 2 {
+            let q = 2 * j;
+            let u = [
+                self.c0[q] + dot(&self.c[q * nf..(q + 1) * nf], &x[..nf]),
+                self.c0[q + 1] + dot(&self.c[(q + 1) * nf..(q + 2) * nf], &x[..nf]),
+            ];
+            let n = self.normal[j];
+            let ln = self.y0[n] - dot(&self.y[n * nf..(n + 1) * nf], &x[..nf]);
+            let rho = self.rho[j];
+            let (za, zb) = (x[q] - rho * u[0], x[q + 1] - rho * u[1]);
+            let size = (za * za + zb * zb).sqrt();
+            if size.is_nan() || size <= 0.0 {
+                return None;
+            }
+            let hat = [za / size, zb / size];
+            f[q] = x[q] - self.mu * ln * hat[0];
+            f[q + 1] = x[q + 1] - self.mu * ln * hat[1];
+            slips[j] = (ln, hat, size);
         }
-        for e in 0..k {
-            let Some(ea) = self.friction[e] else {
-                f[e] = u[e] + REGULARISATION * self.sub[e * k + e] * x[e];
-                continue;
-            };
-            if self.mu == 0.0 {
-                f[e] = x[e];
-                continue;
-            }
-            if e != ea {
-                // The t₂ row: done with its t₁ row.
-                continue;
-            }
-            let (_, hat, _) = self.direction(x, u, ea)?;
+        Some(f[..nf].iter().map(|v| v * v).sum())
+    }
+
+    /// G's Jacobian at the x_f whose `slips` [`Reduced::residual`] gave, into `jac` (row-major,
+    /// `nf` × `nf`): ∂G/∂x_f = I − μ·(ẑ·∂λ_n/∂x_f + λ_n·∂ẑ/∂x_f), ∂λ_n/∂x_f = −Y_n,
+    /// ∂ẑ/∂x_f = (I − ẑ·ẑᵀ)/|z| · (E − ρ·C) on the contact's two rows.
+    fn jacobian(&self, slips: &[Slip; MAX_CONTACTS], jac: &mut [f64; MAX_ROWS * MAX_ROWS]) {
+        let nf = self.nf;
+        for j in 0..nf / 2 {
+            let (ln, hat, size) = slips[j];
+            let q = 2 * j;
+            let (ca, cb) = (
+                &self.c[q * nf..(q + 1) * nf],
+                &self.c[(q + 1) * nf..(q + 2) * nf],
+            );
+            let yn = &self.y[self.normal[j] * nf..(self.normal[j] + 1) * nf];
+            let (rho, gain) = (self.rho[j], self.mu * ln / size);
             for c in 0..2 {
-                f[e + c] = x[e + c] - self.mu * x[ea - 1] * hat[c];
+                let proj = [
+                    f64::from(u8::from(c == 0)) - hat[c] * hat[0],
+                    f64::from(u8::from(c == 1)) - hat[c] * hat[1],
+                ];
+                let out = &mut jac[(q + c) * nf..(q + c + 1) * nf];
+                for (s, d) in out.iter_mut().enumerate() {
+                    let dz = -rho * (proj[0] * ca[s] + proj[1] * cb[s]);
+                    *d = self.mu * hat[c] * yn[s] - gain * dz;
+                }
+                // The contact's own unknowns: ∂z/∂x_f's identity, and G's own x.
+                out[q] -= gain * proj[0];
+                out[q + 1] -= gain * proj[1];
+                out[q + c] += 1.0;
             }
         }
-        Some(f[..k].iter().map(|v| v * v).sum())
     }
+}
 
-    /// Whether F (`f`, from [`System::residual`]) is within [`SETTLED`] of the check's bounds
-    /// (module doc).
-    fn settled(&self, f: &[f64; MAX_ROWS], tolerance: f64) -> bool {
-        let k = self.k;
-        (0..k).all(|e| {
-            let bound = match self.friction[e] {
-                Some(_) => tolerance,
-                None => tolerance * self.sub[e * k + e],
-            };
-            f[e].abs() <= SETTLED * bound
-        })
-    }
-
-    /// The slip scale ρ (the inverse of the tangential block's mean diagonal), ẑ and |z| of
-    /// the sliding contact whose t₁ row is at `ea`; `None` if z is zero.
-    fn direction(&self, x: &[f64; MAX_ROWS], u: &[f64; MAX_ROWS], ea: usize) -> Option<Slip> {
-        let (k, eb) = (self.k, ea + 1);
-        let rho = 2.0 / (self.sub[ea * k + ea] + self.sub[eb * k + eb]);
-        let (za, zb) = (x[ea] - rho * u[ea], x[eb] - rho * u[eb]);
-        let size = (za * za + zb * zb).sqrt();
-        if size.is_nan() || size <= 0.0 {
+/// K = L·D·Lᵀ in place (`k` row-major `n` × `n`, symmetric; L's strict lower triangle and D on
+/// the diagonal), without pivoting (K is positive definite: a principal block of the Delassus
+/// operator, regularised); `None` if a pivot is below [`PIVOT`] of K's largest entry.
+fn ldlt(k: &mut [f64], n: usize) -> Option<()> {
+    let scale = k.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for j in 0..n {
+        let mut d = k[j * n + j];
+        for m in 0..j {
+            d -= k[j * n + m] * k[j * n + m] * k[m * n + m];
+        }
+        if d.is_nan() || d <= PIVOT * scale {
             return None;
         }
-        Some((rho, [za / size, zb / size], size))
-    }
-
-    /// F's Jacobian at `x` (`u` its velocities from [`System::residual`]) into `jac`
-    /// (row-major, k × k); `None` where [`System::residual`] is.
-    fn jacobian(
-        &self,
-        x: &[f64; MAX_ROWS],
-        u: &[f64; MAX_ROWS],
-        jac: &mut [f64; MAX_ROWS * MAX_ROWS],
-    ) -> Option<()> {
-        let k = self.k;
-        // The sliding contact of the last t₁ row and its (ρ, ẑ, |z|), for its t₂ row next.
-        let mut last: Option<(usize, Slip)> = None;
-        for e in 0..k {
-            let out = &mut jac[e * k..(e + 1) * k];
-            let Some(ea) = self.friction[e] else {
-                out.copy_from_slice(&self.sub[e * k..(e + 1) * k]);
-                out[e] += REGULARISATION * self.sub[e * k + e];
-                continue;
-            };
-            if self.mu == 0.0 {
-                out.fill(0.0);
-                out[e] = 1.0;
-                continue;
+        k[j * n + j] = d;
+        for i in j + 1..n {
+            let mut v = k[i * n + j];
+            for m in 0..j {
+                v -= k[i * n + m] * k[j * n + m] * k[m * n + m];
             }
-            let (rho, hat, size) = match last {
-                Some((a, d)) if a == ea => d,
-                _ => {
-                    let d = self.direction(x, u, ea)?;
-                    last = Some((ea, d));
-                    d
-                }
-            };
-            let (eb, en, c) = (ea + 1, ea - 1, e - ea);
-            // ∂ẑ_c/∂λ = (δ_cd − ẑ_c·ẑ_d)/|z| · ∂z_d/∂λ, ∂z_d/∂λ = e_(t_d) − ρ·A_(t_d),·
-            let proj = [
-                f64::from(u8::from(c == 0)) - hat[c] * hat[0],
-                f64::from(u8::from(c == 1)) - hat[c] * hat[1],
-            ];
-            let (rowa, rowb) = (
-                &self.sub[ea * k..(ea + 1) * k],
-                &self.sub[eb * k..(eb + 1) * k],
-            );
-            let gain = self.mu * x[en] / size;
-            let dz = |v: usize| -rho * (proj[0] * rowa[v] + proj[1] * rowb[v]);
-            for (v, d) in out.iter_mut().enumerate() {
-                *d = -gain * dz(v);
-            }
-            // The contact's own rows: the identity's terms (in the same order of operations).
-            out[ea] = -gain * (dz(ea) + proj[0]);
-            out[eb] = -gain * (dz(eb) + proj[1]);
-            out[e] += 1.0;
-            out[en] -= self.mu * hat[c];
+            k[i * n + j] = v / d;
         }
-        Some(())
+    }
+    Some(())
+}
+
+/// Solve K·x = b in place with [`ldlt`]'s factors of K.
+fn ldlt_solve(k: &[f64], n: usize, b: &mut [f64; MAX_ROWS]) {
+    for i in 0..n {
+        let mut v = b[i];
+        for m in 0..i {
+            v -= k[i * n + m] * b[m];
+        }
+        b[i] = v;
+    }
+    for i in 0..n {
+        b[i] /= k[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut v = b[i];
+        for m in i + 1..n {
+            v -= k[m * n + i] * b[m];
+        }
+        b[i] = v;
     }
 }
 
@@ -447,7 +527,7 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Solve S·y = b in place (S row-major k × k, overwritten; `b` becomes y) by Gaussian
 /// elimination with partial pivoting, rows swapped in place; `None` if a pivot is below
 /// [`PIVOT`] of S's largest entry.
-fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64; MAX_ROWS], k: usize) -> Option<()> {
+fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64], k: usize) -> Option<()> {
     let s = &mut s[..k * k];
     let scale = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     for c in 0..k {
