@@ -31,7 +31,9 @@
 //!   opens, except that a sticking contact slides first (its friction may be what pulls it:
 //!   otherwise stick and open can alternate forever); a sticking contact outside the disc
 //!   slides; a sliding contact whose slip runs along its friction sticks; an open contact that
-//!   penetrates or an open limit overrun closes.
+//!   penetrates or an open limit overrun closes. Every violation changes at once, unless that
+//!   returns to a guess this solve has tried (the block update cycles): then only the first
+//!   violation in row order changes.
 //! - The system has one equation and one unknown per row of each pushing contact and active
 //!   limit. The zero-velocity rows z (a sticking contact's three, a sliding contact's normal,
 //!   an active limit) are linear: K·x_z + A_zf·x_f + w_z = 0, with K = A_zz plus a
@@ -149,12 +151,26 @@ pub(crate) fn solve(
     work: &mut Work,
 ) -> Option<[f64; MAX_ROWS]> {
     let (mut g, mut start) = (g, *lambda);
+    let (mut seen, mut n_seen) = ([g; GUESSES], 1);
     for _ in 0..GUESSES {
         let x = newton(p, g, &start, work)?;
-        match check(p, g, &x) {
+        match check(p, g, &x, false) {
             Ok(()) => return Some(x),
             Err(Some(next)) => {
-                g = next;
+                // A block update that returns to a guess already tried cycles: take only its
+                // first change instead.
+                g = if seen[..n_seen].contains(&next) {
+                    let Err(Some(first)) = check(p, g, &x, true) else {
+                        return None;
+                    };
+                    first
+                } else {
+                    next
+                };
+                if n_seen < GUESSES {
+                    seen[n_seen] = g;
+                    n_seen += 1;
+                }
                 start = x;
             }
             Err(None) => return None,
@@ -574,11 +590,19 @@ fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64], k: usize) -> Opti
 /// `Ok` if `x`, solved on `g`, satisfies every condition of the problem, its zero-velocity
 /// rows to `tolerance`·A_rr; else `Err` with the next guess (see the module doc), or
 /// `Err(None)` if the guess holds but the answer is not accurate.
-fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>> {
+fn check(
+    p: &Problem,
+    g: Guess,
+    x: &[f64; MAX_ROWS],
+    first_only: bool,
+) -> Result<(), Option<Guess>> {
     let open_ok = |r: usize| velocity(p, x, r) >= -p.tolerance * p.a[r * p.rows + r];
     let closed_ok = |r: usize| velocity(p, x, r).abs() <= p.tolerance * p.a[r * p.rows + r];
     let mut next = g;
     for i in 0..p.contacts {
+        if first_only && next != g {
+            return Err(Some(next));
+        }
         let rn = 3 * i;
         let three = 0b111u64 << rn;
         if g.rows >> rn & 1 == 0 {
@@ -614,6 +638,9 @@ fn check(p: &Problem, g: Guess, x: &[f64; MAX_ROWS]) -> Result<(), Option<Guess>
         }
     }
     for r in 3 * p.contacts..p.rows {
+        if first_only && next != g {
+            return Err(Some(next));
+        }
         if g.rows >> r & 1 == 1 {
             if x[r] < 0.0 {
                 next.rows &= !(1 << r);
