@@ -60,7 +60,7 @@ const REGULARISATION: f64 = 1e-11;
 /// The most Newton steps on one guess.
 const NEWTON_STEPS: usize = 12;
 /// The most halvings of a Newton step.
-const LINE_SEARCH: usize = 6;
+const LINE_SEARCH: usize = 3;
 /// The share of the check's friction bound (`tolerance`) within which the friction residual
 /// stops Newton's method (module doc); below 1, so that the rounding of the zero-velocity
 /// rows' elimination has room inside the check's bounds.
