@@ -911,6 +911,13 @@ impl ContactSolver {
                 let ln = (lambda[rn] - residual(&lambda, rn) / a[rn * rows + rn]).max(0.0);
                 change = change.max((ln - lambda[rn]).abs());
                 lambda[rn] = ln;
+                if ln == 0.0 {
+                    // Open: its disc has radius 0, no friction (what `disc_qp` gives).
+                    change = change.max(lambda[ra].abs()).max(lambda[rb].abs());
+                    lambda[ra] = 0.0;
+                    lambda[rb] = 0.0;
+                    continue;
+                }
                 // The 2×2 tangential block: the most dissipative impulse within the disc.
                 let (ua, ub) = (residual(&lambda, ra), residual(&lambda, rb));
                 let block = [a[ra * rows + ra], a[ra * rows + rb], a[rb * rows + rb]];
