@@ -668,8 +668,9 @@ def _masked(
     if not present.any():
         return info
     absent = ~present
+    some_absent = bool(absent.any())
     for k, v in values:
-        if absent.any():
+        if some_absent:
             v = v.copy()
             v[absent] = 0
         info[k] = v
