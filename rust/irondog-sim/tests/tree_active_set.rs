@@ -201,3 +201,51 @@ fn on_the_trot_the_solves_end_before_the_sweep_cap() {
     println!("{capped} of {steps} control steps' last solves at the sweep cap");
     assert!(capped <= 1, "{capped} of {steps}");
 }
+
+/// Under random actions the feet slide fast, and the exact finish's block update of its guess
+/// can go round two or three guesses while Newton converges on each; a repeated guess then
+/// takes only the update's first violation. Over 5,000 control steps of one env (random
+/// actions from a fixed LCG, reset as episodes end), 1.80% of the last solves ran to the
+/// 100-sweep cap before that rule and 1.04% with it (and 3 line-search halvings).
+#[test]
+fn under_random_actions_few_solves_reach_the_sweep_cap() {
+    let robot = RobotModel::default();
+    let Ok(mut env) = Env::new(&robot, EnvOptions::default()) else {
+        panic!("env build failed");
+    };
+    if env.reset(0).is_err() {
+        panic!("env reset failed");
+    }
+    let (mut obs, mut terms) = (
+        [0.0f32; OBS_SIZE],
+        [0.0f32; irondog_sim::env::N_REWARD_TERMS],
+    );
+    let (steps, mut capped, mut state, mut seed) = (5000, 0, 7u64, 1);
+    for _ in 0..steps {
+        let mut action = [0.0f32; 12];
+        for a in action.iter_mut() {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            *a = ((state >> 40) as f32 / (1u64 << 24) as f32) * 2.0 - 1.0;
+        }
+        let Ok(info) = env.step(&action, &mut obs, &mut terms) else {
+            panic!("the step failed");
+        };
+        let Some(tree) = env.world().and_then(|w| w.as_tree()) else {
+            panic!("the default engine is the tree");
+        };
+        let s = tree.stepper();
+        if s.contacts().iterations >= s.contact_solver().params().max_iterations {
+            capped += 1;
+        }
+        if info.terminated || info.truncated {
+            if env.reset(seed).is_err() {
+                panic!("env reset failed");
+            }
+            seed += 1;
+        }
+    }
+    println!("{capped} of {steps} control steps' last solves at the sweep cap");
+    assert!(capped <= 70, "{capped} of {steps}");
+}
