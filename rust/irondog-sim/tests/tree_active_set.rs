@@ -167,19 +167,34 @@ fn on_its_back_the_exact_finish_is_the_converged_solution() {
     assert!(d < 1e-8, "{d}");
 }
 
+/// A default `Env` (the tree engine) reset to `seed`.
+fn env_at(seed: u64) -> Env {
+    let robot = RobotModel::default();
+    let Ok(mut env) = Env::new(&robot, EnvOptions::default()) else {
+        panic!("env build failed");
+    };
+    if env.reset(seed).is_err() {
+        panic!("env reset failed");
+    }
+    env
+}
+
+/// Whether `env`'s last contact solve ran to the sweep cap.
+fn at_the_cap(env: &Env) -> bool {
+    let Some(tree) = env.world().and_then(|w| w.as_tree()) else {
+        panic!("the default engine is the tree");
+    };
+    let s = tree.stepper();
+    s.contacts().iterations >= s.contact_solver().params().max_iterations
+}
+
 /// On the trot, a foot's normal and tangential rows can be so coupled that the sweeps cycle
 /// and their active set never holds for two sweeps; the exact finish is then tried every few
 /// sweeps anyway. Before that, about 4% of the trot's solves ran to the 100-sweep cap without
 /// converging; now about 0.02% do.
 #[test]
 fn on_the_trot_the_solves_end_before_the_sweep_cap() {
-    let robot = RobotModel::default();
-    let Ok(mut env) = Env::new(&robot, EnvOptions::default()) else {
-        panic!("env build failed");
-    };
-    if env.reset(3).is_err() {
-        panic!("env reset failed");
-    }
+    let mut env = env_at(3);
     let (mut obs, mut terms) = (
         [0.0f32; OBS_SIZE],
         [0.0f32; irondog_sim::env::N_REWARD_TERMS],
@@ -190,11 +205,7 @@ fn on_the_trot_the_solves_end_before_the_sweep_cap() {
             Ok(i) if !(i.terminated || i.truncated) => {}
             other => panic!("the trot stopped: {other:?}"),
         }
-        let Some(tree) = env.world().and_then(|w| w.as_tree()) else {
-            panic!("the default engine is the tree");
-        };
-        let s = tree.stepper();
-        if s.contacts().iterations >= s.contact_solver().params().max_iterations {
+        if at_the_cap(&env) {
             capped += 1;
         }
     }
@@ -209,13 +220,7 @@ fn on_the_trot_the_solves_end_before_the_sweep_cap() {
 /// 100-sweep cap before that rule and 1.04% with it (and 3 line-search halvings).
 #[test]
 fn under_random_actions_few_solves_reach_the_sweep_cap() {
-    let robot = RobotModel::default();
-    let Ok(mut env) = Env::new(&robot, EnvOptions::default()) else {
-        panic!("env build failed");
-    };
-    if env.reset(0).is_err() {
-        panic!("env reset failed");
-    }
+    let mut env = env_at(0);
     let (mut obs, mut terms) = (
         [0.0f32; OBS_SIZE],
         [0.0f32; irondog_sim::env::N_REWARD_TERMS],
@@ -232,11 +237,7 @@ fn under_random_actions_few_solves_reach_the_sweep_cap() {
         let Ok(info) = env.step(&action, &mut obs, &mut terms) else {
             panic!("the step failed");
         };
-        let Some(tree) = env.world().and_then(|w| w.as_tree()) else {
-            panic!("the default engine is the tree");
-        };
-        let s = tree.stepper();
-        if s.contacts().iterations >= s.contact_solver().params().max_iterations {
+        if at_the_cap(&env) {
             capped += 1;
         }
         if info.terminated || info.truncated {
