@@ -176,7 +176,7 @@ fn the_held_robot_dropped_on_flat_ground_settles() {
         step_pd(&mut s, &stand);
         iterations = iterations.max(s.contacts().iterations);
         sweeps += s.contacts().iterations;
-        if s.contacts().iterations == s.contact_solver().params().max_iterations {
+        if s.contacts().iterations >= s.contact_solver().params().max_iterations {
             capped += 1;
             capped_span = (capped_span.0.min(i), capped_span.1.max(i));
         }

@@ -58,6 +58,14 @@
 //!   Newton's method for sliding ones), the guess corrected from its violations a few times,
 //!   and the answer taken if it meets every condition above; otherwise the sweeps go on. On the
 //!   trot this ends most solves after two or three sweeps instead of tens.
+//! - Deferred points: a point open at the start of the step (d ≥ 0) without a warm-start
+//!   impulse, whose normal velocity stays open (u_n > −d/dt) at the free velocity plus the warm
+//!   start's normal impulses, is left out of the solve (its impulses are zero). The answer's
+//!   velocity is then checked at every deferred point; if one penetrates beyond the tolerance
+//!   of an open row in the exact finish's check, those points join the solve, which starts
+//!   again from that answer. The answer meets every point's conditions either way; the solve
+//!   is just smaller (under random actions about half of the points near the ground are
+//!   deferred).
 
 use std::cell::RefCell;
 
@@ -379,7 +387,7 @@ pub struct Contacts {
     pub limit_active: [bool; NJ],
     /// Each joint's limit impulse over the step (N·m·s, positive at the lower limit).
     pub limit_impulse: [f64; NJ],
-    /// Gauss–Seidel sweeps used.
+    /// Gauss–Seidel sweeps used, summed over the restarts when deferred points join the solve.
     pub iterations: usize,
 }
 
@@ -763,7 +771,6 @@ impl ContactSolver {
             next.warm_active = [false; SLOTS];
             return out;
         }
-        let rows = 3 * n + nl;
         let soft = params.stiffness.is_finite();
         let bias = |gap: f64| {
             if gap >= 0.0 {
@@ -772,203 +779,227 @@ impl ContactSolver {
                 params.baumgarte * gap / dt
             }
         };
-        // The free contact velocities J·v* − d·v_s, with the normal rows' position bias added.
-        let mut w = [0.0; MAX_ROWS];
-        // For each row of J (normal, t₁, t₂ per contact in solve order, then one per limit), its
-        // column of L⁻ᵀ·Jᵀ (M = Lᵀ·D·L, so A = (L⁻ᵀ·Jᵀ)ᵀ·D⁻¹·(L⁻ᵀ·Jᵀ)) and its leg: a column is
-        // zero on the other legs' DoFs (None: on every leg's, a trunk row).
         let Scratch {
             half,
             delassus,
             newton,
+            cols,
+            normal,
             ..
         } = scratch;
-        let mut row_leg = [None; MAX_ROWS];
+        // Each point's Jacobian columns, its ground's surface velocity v_s, its normal row's
+        // column of L⁻ᵀ·Jᵀ and its free normal velocity J_n·v* − n·v_s.
+        let mut surface = [Vec3::zeros(); MAX_CONTACTS];
+        let mut wn = [0.0; MAX_CONTACTS];
+        let mut deferred = [false; MAX_CONTACTS];
         for (i, pt) in points[..n].iter().enumerate() {
-            let nrm = pt.at.normal;
-            let (t1, t2) = tangents(&nrm);
-            let vs = self.ground.surface_velocity(&pt.at.point);
-            let cols = body_point_jacobian(model, kin, pt.body, &pt.at.point);
-            let leg = pt.body.checked_sub(1).map(|b| b / 3);
-            for (k, d) in [nrm, t1, t2].iter().enumerate() {
-                let r = 3 * i + k;
-                let row = &mut half[r];
-                *row = project(&cols, d);
-                w[r] = dot(row, v) - d.dot(&vs);
-                factors.half_solve_in_place(row);
-                row_leg[r] = leg;
-            }
-            if !soft {
-                w[3 * i] += bias(pt.at.gap);
-            }
-            // An anchored foot's friction rows ask for −β·d/dt.
-            if let (Some(beta), Some(Anchor::Held { material, ground })) =
-                (params.foot_anchor, next.anchors.get(pt.slot))
-            {
-                let b = pt.body;
-                let mut d = kin.pos[b] + kin.rot[b] * material - self.ground.rotation() * ground;
-                d -= nrm * nrm.dot(&d);
-                w[3 * i + 1] += beta * t1.dot(&d) / dt;
-                w[3 * i + 2] += beta * t2.dot(&d) / dt;
-            }
-        }
-        for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
-            let r = 3 * n + l;
-            let row = &mut half[r];
-            *row = [0.0; NV];
-            row[BASE_DOFS + j] = sign;
+            surface[i] = self.ground.surface_velocity(&pt.at.point);
+            cols[i] = body_point_jacobian(model, kin, pt.body, &pt.at.point);
+            let row = &mut normal[i];
+            *row = project(&cols[i], &pt.at.normal);
+            wn[i] = dot(row, v) - pt.at.normal.dot(&surface[i]);
             factors.half_solve_in_place(row);
-            row_leg[r] = Some(j / 3);
-            w[r] = sign * v[BASE_DOFS + j] + bias(gap);
         }
-        // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored; row-major with the stride of
-        // the solve's rows. Two rows share the trunk's DoFs, and a leg's if both are on it.
-        let a = &mut *delassus;
         let inv_d = factors.inverse_d();
         let sparse = factors.is_floating_legs();
-        for r in 0..rows {
-            let hr = &half[r];
-            let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
-            for c in r..rows {
-                let hc = &half[c];
-                let x = if sparse {
-                    // The trunk's six DoFs, plus the leg's three if both rows are on it (else
-                    // the columns do not overlap there).
-                    let leg = match (row_leg[r], row_leg[c]) {
-                        (Some(lr), Some(lc)) if lr == lc => {
-                            let o = BASE_DOFS + 3 * lr;
-                            dot3(&scaled[o..o + 3], &hc[o..o + 3])
-                        }
-                        _ => 0.0,
-                    };
-                    dot6(&scaled[..BASE_DOFS], &hc[..BASE_DOFS]) + leg
-                } else {
-                    // Any other λ: no row's support is known, every DoF.
-                    active_set::dot(&scaled[..BASE_DOFS], &hc[..BASE_DOFS])
-                        + active_set::dot(&scaled[BASE_DOFS..], &hc[BASE_DOFS..])
-                };
-                a[r * rows + c] = x;
-                a[c * rows + r] = x;
-            }
-        }
-        if soft {
-            // The soft normal rows (module doc): in penetration A_nn + R and the spring's bias;
-            // open, the rigid speculative row.
-            let k = params.stiffness;
-            for (i, pt) in points[..n].iter().enumerate() {
-                let r = 3 * i;
-                let gap = pt.at.gap;
-                if gap >= 0.0 {
-                    w[r] += gap / dt;
-                } else {
-                    let ann = a[r * rows + r];
-                    let c = 2.0 * params.damping_ratio * (k / ann).sqrt();
-                    w[r] += k * gap / (k * dt + c);
-                    a[r * rows + r] = ann + 1.0 / (dt * (k * dt + c));
-                }
-            }
-        }
-        let a = &*delassus;
         let mu = params.friction;
-        let mut lambda = [0.0; MAX_ROWS];
+        let limit_slot = |j: usize, sign: f64| FEET + 8 * BOXES + 2 * j + usize::from(sign < 0.0);
+        // Each point's and limit's starting impulses: the warm start, then the last answer when
+        // the solve starts again.
+        let mut start = [[0.0; 3]; MAX_CONTACTS];
         for (i, pt) in points[..n].iter().enumerate() {
             if prev.warm_active[pt.slot] {
                 let [ln, la, lb] = prev.warm[pt.slot];
                 let (la, lb) = clip_disc(la, lb, mu * ln);
-                lambda[3 * i] = ln;
-                lambda[3 * i + 1] = la;
-                lambda[3 * i + 2] = lb;
+                start[i] = [ln, la, lb];
             }
         }
-        let limit_slot = |j: usize, sign: f64| FEET + 8 * BOXES + 2 * j + usize::from(sign < 0.0);
+        let mut start_limit = [0.0; NJ];
         for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
             let slot = limit_slot(j, sign);
             if prev.warm_active[slot] {
-                lambda[3 * n + l] = prev.warm[slot][0];
+                start_limit[l] = prev.warm[slot][0];
             }
         }
-        let problem = Problem {
-            a,
-            rows,
-            w: &w,
-            contacts: n,
-            mu,
-            tolerance: params.tolerance,
-        };
-        // The active set of the last sweep (the warm start's before the first), and the last
-        // REJECTED ones whose exact solve was rejected (a ring).
-        let mut guess = active_set::guess(&problem, &lambda);
-        let (mut rejected, mut rejections) = ([None; REJECTED], 0);
-        // Row r's velocity (A·λ + w)_r.
-        let residual =
-            |lambda: &[f64; MAX_ROWS], r: usize| active_set::velocity(&problem, lambda, r);
+        // The deferred points (module doc): open at the start, no warm-start push, and open at
+        // the free velocity plus the warm start's normal impulses (y₀ = Σ L⁻ᵀ·J_nᵀ·λ_n).
+        let mut y0 = [0.0; NV];
+        for i in 0..n {
+            if start[i][0] != 0.0 {
+                for (x, h) in y0.iter_mut().zip(&normal[i]) {
+                    *x += h * start[i][0];
+                }
+            }
+        }
+        for (i, pt) in points[..n].iter().enumerate() {
+            if pt.at.gap >= 0.0 && start[i][0] == 0.0 {
+                let h = &normal[i];
+                let mut u = wn[i] + pt.at.gap / dt;
+                for k in 0..NV {
+                    u += h[k] * inv_d[k] * y0[k];
+                }
+                deferred[i] = u > 0.0;
+            }
+        }
+        // The solve's points (in point order) and each point's first row in it (None: deferred).
+        let mut order = [0; MAX_CONTACTS];
+        let mut row_of = [None; MAX_CONTACTS];
+        let mut ni;
+        let mut lambda;
         let mut sweeps = 0;
-        while sweeps < params.max_iterations {
-            sweeps += 1;
-            let mut change: f64 = 0.0;
+        // y = L⁻ᵀ·Jᵀ·λ, so that v += M⁻¹·Jᵀ·λ = L⁻¹·D⁻¹·y.
+        let mut y;
+        loop {
+            ni = 0;
             for i in 0..n {
-                let (rn, ra, rb) = (3 * i, 3 * i + 1, 3 * i + 2);
-                let ln = (lambda[rn] - residual(&lambda, rn) / a[rn * rows + rn]).max(0.0);
-                change = change.max((ln - lambda[rn]).abs());
-                lambda[rn] = ln;
-                if ln == 0.0 {
-                    // Open: its disc has radius 0, no friction (what `disc_qp` gives).
-                    change = change.max(lambda[ra].abs()).max(lambda[rb].abs());
-                    lambda[ra] = 0.0;
-                    lambda[rb] = 0.0;
+                row_of[i] = None;
+                if !deferred[i] {
+                    order[ni] = i;
+                    row_of[i] = Some(3 * ni);
+                    ni += 1;
+                }
+            }
+            let rows = 3 * ni + nl;
+            // The free velocities J·v* − d·v_s, with the normal rows' position bias added.
+            let mut w = [0.0; MAX_ROWS];
+            // For each row of J (normal, t₁, t₂ per contact in solve order, then one per limit),
+            // its column of L⁻ᵀ·Jᵀ (M = Lᵀ·D·L, so A = (L⁻ᵀ·Jᵀ)ᵀ·D⁻¹·(L⁻ᵀ·Jᵀ)) and its leg: a
+            // column is zero on the other legs' DoFs (None: on every leg's, a trunk row).
+            let mut row_leg = [None; MAX_ROWS];
+            for (c, &i) in order[..ni].iter().enumerate() {
+                let pt = &points[i];
+                let (t1, t2) = tangents(&pt.at.normal);
+                let r = 3 * c;
+                half[r] = normal[i];
+                w[r] = wn[i];
+                for (k, d) in [t1, t2].iter().enumerate() {
+                    let row = &mut half[r + 1 + k];
+                    *row = project(&cols[i], d);
+                    w[r + 1 + k] = dot(row, v) - d.dot(&surface[i]);
+                    factors.half_solve_in_place(row);
+                }
+                row_leg[r..r + 3].fill(pt.body.checked_sub(1).map(|b| b / 3));
+                if !soft {
+                    w[r] += bias(pt.at.gap);
+                }
+                // An anchored foot's friction rows ask for −β·d/dt.
+                if let (Some(beta), Some(Anchor::Held { material, ground })) =
+                    (params.foot_anchor, next.anchors.get(pt.slot))
+                {
+                    let b = pt.body;
+                    let nrm = pt.at.normal;
+                    let mut d =
+                        kin.pos[b] + kin.rot[b] * material - self.ground.rotation() * ground;
+                    d -= nrm * nrm.dot(&d);
+                    w[r + 1] += beta * t1.dot(&d) / dt;
+                    w[r + 2] += beta * t2.dot(&d) / dt;
+                }
+            }
+            for (l, &(j, sign, gap)) in limits[..nl].iter().enumerate() {
+                let r = 3 * ni + l;
+                let row = &mut half[r];
+                *row = [0.0; NV];
+                row[BASE_DOFS + j] = sign;
+                factors.half_solve_in_place(row);
+                row_leg[r] = Some(j / 3);
+                w[r] = sign * v[BASE_DOFS + j] + bias(gap);
+            }
+            // A = J·M⁻¹·Jᵀ, symmetric: the upper triangle mirrored; row-major with the stride
+            // of the solve's rows. Two rows share the trunk's DoFs, and a leg's if both are on
+            // it.
+            let a = &mut *delassus;
+            for r in 0..rows {
+                let hr = &half[r];
+                let scaled: GenVec = std::array::from_fn(|k| hr[k] * inv_d[k]);
+                for c in r..rows {
+                    let hc = &half[c];
+                    let x = if sparse {
+                        // The trunk's six DoFs, plus the leg's three if both rows are on it
+                        // (else the columns do not overlap there).
+                        let leg = match (row_leg[r], row_leg[c]) {
+                            (Some(lr), Some(lc)) if lr == lc => {
+                                let o = BASE_DOFS + 3 * lr;
+                                dot3(&scaled[o..o + 3], &hc[o..o + 3])
+                            }
+                            _ => 0.0,
+                        };
+                        dot6(&scaled[..BASE_DOFS], &hc[..BASE_DOFS]) + leg
+                    } else {
+                        // Any other λ: no row's support is known, every DoF.
+                        active_set::dot(&scaled[..BASE_DOFS], &hc[..BASE_DOFS])
+                            + active_set::dot(&scaled[BASE_DOFS..], &hc[BASE_DOFS..])
+                    };
+                    a[r * rows + c] = x;
+                    a[c * rows + r] = x;
+                }
+            }
+            if soft {
+                // The soft normal rows (module doc): in penetration A_nn + R and the spring's
+                // bias; open, the rigid speculative row.
+                let k = params.stiffness;
+                for (c, &i) in order[..ni].iter().enumerate() {
+                    let r = 3 * c;
+                    let gap = points[i].at.gap;
+                    if gap >= 0.0 {
+                        w[r] += gap / dt;
+                    } else {
+                        let ann = a[r * rows + r];
+                        let damping = 2.0 * params.damping_ratio * (k / ann).sqrt();
+                        w[r] += k * gap / (k * dt + damping);
+                        a[r * rows + r] = ann + 1.0 / (dt * (k * dt + damping));
+                    }
+                }
+            }
+            let a = &*delassus;
+            lambda = [0.0; MAX_ROWS];
+            for (c, &i) in order[..ni].iter().enumerate() {
+                lambda[3 * c..3 * c + 3].copy_from_slice(&start[i]);
+            }
+            lambda[3 * ni..3 * ni + nl].copy_from_slice(&start_limit[..nl]);
+            let problem = Problem {
+                a,
+                rows,
+                w: &w,
+                contacts: ni,
+                mu,
+                tolerance: params.tolerance,
+            };
+            sweeps += sweep(&problem, &mut lambda, params, newton);
+            y = [0.0; NV];
+            for r in 0..rows {
+                if lambda[r] != 0.0 {
+                    for (x, h) in y.iter_mut().zip(&half[r]) {
+                        *x += h * lambda[r];
+                    }
+                }
+            }
+            // A deferred point whose normal velocity the answer's impulses make penetrate beyond
+            // the check's tolerance (u_n + d/dt < −tolerance·A_nn, as for an open row in
+            // `active_set::check`) joins the solve, which starts again from this answer.
+            let mut closed = false;
+            for i in 0..n {
+                if !deferred[i] {
                     continue;
                 }
-                // The 2×2 tangential block: the most dissipative impulse within the disc.
-                let (ua, ub) = (residual(&lambda, ra), residual(&lambda, rb));
-                let block = [a[ra * rows + ra], a[ra * rows + rb], a[rb * rows + rb]];
-                // The slip velocity is u − B·λ_t⁰ + B·λ_t: the constant part.
-                let g = [
-                    ua - block[0] * lambda[ra] - block[1] * lambda[rb],
-                    ub - block[1] * lambda[ra] - block[2] * lambda[rb],
-                ];
-                let (la, lb) = disc_qp(block, g, mu * ln);
-                change = change
-                    .max((la - lambda[ra]).abs())
-                    .max((lb - lambda[rb]).abs());
-                lambda[ra] = la;
-                lambda[rb] = lb;
+                let h = &normal[i];
+                let (mut u, mut ann) = (wn[i] + points[i].at.gap / dt, 0.0);
+                for k in 0..NV {
+                    let s = h[k] * inv_d[k];
+                    u += s * y[k];
+                    ann += s * h[k];
+                }
+                if u < -params.tolerance * ann {
+                    deferred[i] = false;
+                    closed = true;
+                }
             }
-            for r in 3 * n..rows {
-                let l = (lambda[r] - residual(&lambda, r) / a[r * rows + r]).max(0.0);
-                change = change.max((l - lambda[r]).abs());
-                lambda[r] = l;
-            }
-            if change <= params.tolerance {
+            if !closed {
                 break;
             }
-            // Once a sweep keeps the active set (or every RETRY sweeps), solve on it exactly and
-            // stop if that is the solution.
-            let now = active_set::guess(&problem, &lambda);
-            if params.exact
-                && (now == guess || sweeps % RETRY == 0)
-                && !rejected.contains(&Some(now))
-            {
-                match active_set::solve(&problem, now, &lambda, newton) {
-                    Some(exact) => {
-                        lambda = exact;
-                        break;
-                    }
-                    None => {
-                        rejected[rejections % REJECTED] = Some(now);
-                        rejections += 1;
-                    }
-                }
+            for (c, &i) in order[..ni].iter().enumerate() {
+                start[i].copy_from_slice(&lambda[3 * c..3 * c + 3]);
             }
-            guess = now;
-        }
-        // v += M⁻¹·Jᵀ·λ = L⁻¹·D⁻¹·(L⁻ᵀ·Jᵀ·λ).
-        let mut y = [0.0; NV];
-        for r in 0..rows {
-            if lambda[r] != 0.0 {
-                for (x, h) in y.iter_mut().zip(&half[r]) {
-                    *x += h * lambda[r];
-                }
-            }
+            start_limit[..nl].copy_from_slice(&lambda[3 * ni..3 * ni + nl]);
         }
         let dv = factors.finish(&y);
         for (x, d) in v.iter_mut().zip(&dv) {
@@ -976,7 +1007,10 @@ impl ContactSolver {
         }
         next.warm_active = [false; SLOTS];
         for (i, pt) in points[..n].iter().enumerate() {
-            let imp = [lambda[3 * i], lambda[3 * i + 1], lambda[3 * i + 2]];
+            let imp = match row_of[i] {
+                Some(r) => [lambda[r], lambda[r + 1], lambda[r + 2]],
+                None => [0.0; 3],
+            };
             next.warm[pt.slot] = imp;
             next.warm_active[pt.slot] = true;
             if pt.slot < FEET {
@@ -995,7 +1029,7 @@ impl ContactSolver {
         }
         for (l, &(j, sign, _)) in limits[..nl].iter().enumerate() {
             let slot = limit_slot(j, sign);
-            let imp = lambda[3 * n + l];
+            let imp = lambda[3 * ni + l];
             next.warm[slot] = [imp, 0.0, 0.0];
             next.warm_active[slot] = true;
             out.limit_impulse[j] = sign * imp;
@@ -1004,6 +1038,80 @@ impl ContactSolver {
         next.last = out;
         out
     }
+}
+
+/// Projected block Gauss–Seidel on `p` from `lambda` (the warm start) with the exact finish
+/// (module doc); the answer is left in `lambda`. Returns the sweeps it ran.
+fn sweep(
+    p: &Problem,
+    lambda: &mut [f64; MAX_ROWS],
+    params: &ContactParams,
+    newton: &mut active_set::Work,
+) -> usize {
+    let (a, rows, n) = (p.a, p.rows, p.contacts);
+    // The active set of the last sweep (the warm start's before the first), and the last
+    // REJECTED ones whose exact solve was rejected (a ring).
+    let mut guess = active_set::guess(p, lambda);
+    let (mut rejected, mut rejections) = ([None; REJECTED], 0);
+    // Row r's velocity (A·λ + w)_r.
+    let residual = |lambda: &[f64; MAX_ROWS], r: usize| active_set::velocity(p, lambda, r);
+    let mut sweeps = 0;
+    while sweeps < params.max_iterations {
+        sweeps += 1;
+        let mut change: f64 = 0.0;
+        for i in 0..n {
+            let (rn, ra, rb) = (3 * i, 3 * i + 1, 3 * i + 2);
+            let ln = (lambda[rn] - residual(lambda, rn) / a[rn * rows + rn]).max(0.0);
+            change = change.max((ln - lambda[rn]).abs());
+            lambda[rn] = ln;
+            if ln == 0.0 {
+                // Open: its disc has radius 0, no friction (what `disc_qp` gives).
+                change = change.max(lambda[ra].abs()).max(lambda[rb].abs());
+                lambda[ra] = 0.0;
+                lambda[rb] = 0.0;
+                continue;
+            }
+            // The 2×2 tangential block: the most dissipative impulse within the disc.
+            let (ua, ub) = (residual(lambda, ra), residual(lambda, rb));
+            let block = [a[ra * rows + ra], a[ra * rows + rb], a[rb * rows + rb]];
+            // The slip velocity is u − B·λ_t⁰ + B·λ_t: the constant part.
+            let g = [
+                ua - block[0] * lambda[ra] - block[1] * lambda[rb],
+                ub - block[1] * lambda[ra] - block[2] * lambda[rb],
+            ];
+            let (la, lb) = disc_qp(block, g, p.mu * ln);
+            change = change
+                .max((la - lambda[ra]).abs())
+                .max((lb - lambda[rb]).abs());
+            lambda[ra] = la;
+            lambda[rb] = lb;
+        }
+        for r in 3 * n..rows {
+            let l = (lambda[r] - residual(lambda, r) / a[r * rows + r]).max(0.0);
+            change = change.max((l - lambda[r]).abs());
+            lambda[r] = l;
+        }
+        if change <= params.tolerance {
+            break;
+        }
+        // Once a sweep keeps the active set (or every RETRY sweeps), solve on it exactly and
+        // stop if that is the solution.
+        let now = active_set::guess(p, lambda);
+        if params.exact && (now == guess || sweeps % RETRY == 0) && !rejected.contains(&Some(now)) {
+            match active_set::solve(p, now, lambda, newton) {
+                Some(exact) => {
+                    *lambda = exact;
+                    break;
+                }
+                None => {
+                    rejected[rejections % REJECTED] = Some(now);
+                    rejections += 1;
+                }
+            }
+        }
+        guess = now;
+    }
+    sweeps
 }
 
 /// Every this many sweeps the exact finish is tried on the sweep's active set even if it
@@ -1021,6 +1129,8 @@ struct Scratch {
     half: [GenVec; MAX_ROWS],
     delassus: [f64; MAX_ROWS * MAX_ROWS],
     newton: active_set::Work,
+    cols: [[Vec3; NV]; MAX_CONTACTS],
+    normal: [GenVec; MAX_CONTACTS],
 }
 
 thread_local! {
@@ -1030,6 +1140,8 @@ thread_local! {
             half: [[0.0; NV]; MAX_ROWS],
             delassus: [0.0; MAX_ROWS * MAX_ROWS],
             newton: active_set::Work::ZERO,
+            cols: [[Vec3::new(0.0, 0.0, 0.0); NV]; MAX_CONTACTS],
+            normal: [[0.0; NV]; MAX_CONTACTS],
         })
     };
 }
