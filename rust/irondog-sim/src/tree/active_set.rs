@@ -273,8 +273,8 @@ fn newton(
         return scatter(&y0, &[0.0; MAX_FRICTION]);
     }
     // Y = K⁻¹·A_zf, column by column; C = A_ff − A_fz·Y and c₀ = w_f + A_fz·y₀.
+    let mut col = [0.0; MAX_ROWS];
     for (s, &rs) in fi.iter().enumerate() {
-        let mut col = [0.0; MAX_ROWS];
         for (e, &re) in zi.iter().enumerate() {
             col[e] = p.a[re * rows + rs];
         }
@@ -285,9 +285,9 @@ fn newton(
     }
     let y = &y[..nz * nf];
     let mut c0 = [0.0; MAX_FRICTION];
+    let mut a_fz = [0.0; MAX_ROWS];
     for (q, &rq) in fi.iter().enumerate() {
         let row = &p.a[rq * rows..(rq + 1) * rows];
-        let mut a_fz = [0.0; MAX_ROWS];
         for (e, &re) in zi.iter().enumerate() {
             a_fz[e] = row[re];
         }

@@ -1199,31 +1199,33 @@ const DISC_NEWTON_STEPS: usize = 30;
 fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
     let solve = |nu: f64| {
         let (p, q, s) = (b[0] + nu, b[1], b[2] + nu);
-        let det = p * s - q * q;
         // (B + ν·I)⁻¹ = [[s, −q], [−q, p]] / det.
-        let x = (-(s * g[0] - q * g[1]) / det, -(p * g[1] - q * g[0]) / det);
+        let inv_det = 1.0 / (p * s - q * q);
+        let x = (
+            -(s * g[0] - q * g[1]) * inv_det,
+            -(p * g[1] - q * g[0]) * inv_det,
+        );
         // xᵀ·(B + ν·I)⁻¹·x.
-        let w = (s * x.0 * x.0 - 2.0 * q * x.0 * x.1 + p * x.1 * x.1) / det;
+        let w = (s * x.0 * x.0 - 2.0 * q * x.0 * x.1 + p * x.1 * x.1) * inv_det;
         (x, w)
     };
-    let (x, _) = solve(0.0);
+    let (mut x, mut w) = solve(0.0);
     if (x.0 * x.0 + x.1 * x.1).sqrt() <= r {
         return x;
     }
     if r <= 0.0 {
         return (0.0, 0.0);
     }
+    let inv_r = 1.0 / r;
     let mut nu = 0.0;
-    let mut x = x;
     for _ in 0..DISC_NEWTON_STEPS {
-        let (xn, w) = solve(nu);
-        x = xn;
         let norm = (x.0 * x.0 + x.1 * x.1).sqrt();
-        let psi = 1.0 / norm - 1.0 / r;
+        let psi = 1.0 / norm - inv_r;
         if psi.abs() * r < 1e-14 {
             break;
         }
         nu = (nu - psi * norm * norm * norm / w).max(0.0);
+        (x, w) = solve(nu);
     }
     // The last iterate, on the disc to rounding.
     clip_disc(x.0, x.1, r)
