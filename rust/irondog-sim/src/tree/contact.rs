@@ -64,8 +64,7 @@
 //!   velocity is then checked at every deferred point; if one penetrates beyond the tolerance
 //!   of an open row in the exact finish's check, those points join the solve, which starts
 //!   again from that answer. The answer meets every point's conditions either way; the solve
-//!   is just smaller (under random actions about half of the points near the ground are
-//!   deferred).
+//!   is just smaller (docs/tree_engine.md, "Deferred points").
 
 use std::cell::RefCell;
 
