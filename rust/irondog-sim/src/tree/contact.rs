@@ -1120,9 +1120,10 @@ const RETRY: usize = 4;
 /// How many rejected active sets a solve remembers, so as not to try them again.
 const REJECTED: usize = 4;
 
-/// A solve's large work arrays (the link-corner candidates, L⁻ᵀ·Jᵀ, the Delassus matrix, the exact
-/// finish's Jacobian), one set per thread ([`SCRATCH`]) so that no env holds them and no solve
-/// clears them: a solve writes every entry it reads.
+/// A solve's large work arrays (the link-corner candidates, each point's Jacobian columns and
+/// normal row of L⁻ᵀ·Jᵀ, the rows' L⁻ᵀ·Jᵀ, the Delassus matrix, the exact finish's Jacobian), one
+/// set per thread ([`SCRATCH`]) so that no env holds them and no solve clears them: a solve
+/// writes every entry it reads.
 struct Scratch {
     candidates: [Point; 8 * BOXES],
     half: [GenVec; MAX_ROWS],
