@@ -832,12 +832,7 @@ impl ContactSolver {
         }
         for (i, pt) in points[..n].iter().enumerate() {
             if pt.at.gap >= 0.0 && start[i][0] == 0.0 {
-                let h = &normal[i];
-                let mut u = wn[i] + pt.at.gap / dt;
-                for k in 0..NV {
-                    u += h[k] * inv_d[k] * y0[k];
-                }
-                deferred[i] = u > 0.0;
+                deferred[i] = through_d(wn[i] + pt.at.gap / dt, &normal[i], inv_d, &y0) > 0.0;
             }
         }
         // The solve's points (in point order) and each point's first row in it (None: deferred).
@@ -981,13 +976,8 @@ impl ContactSolver {
                     continue;
                 }
                 let h = &normal[i];
-                let (mut u, mut ann) = (wn[i] + points[i].at.gap / dt, 0.0);
-                for k in 0..NV {
-                    let s = h[k] * inv_d[k];
-                    u += s * y[k];
-                    ann += s * h[k];
-                }
-                if u < -params.tolerance * ann {
+                let u = through_d(wn[i] + points[i].at.gap / dt, h, inv_d, &y);
+                if u < -params.tolerance * through_d(0.0, h, inv_d, h) {
                     deferred[i] = false;
                     closed = true;
                 }
@@ -1176,6 +1166,16 @@ fn dot3(a: &[f64], b: &[f64]) -> f64 {
 
 fn dot(a: &GenVec, b: &GenVec) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// `init` + Σ aₖ·D⁻¹ₖ·bₖ in DoF order: with a a row's column of L⁻ᵀ·Jᵀ and b = y = L⁻ᵀ·Jᵀ·λ, the
+/// row's velocity change M⁻¹·Jᵀ·λ added to `init`; with b = a, its A_rr.
+fn through_d(init: f64, a: &GenVec, inv_d: &GenVec, b: &GenVec) -> f64 {
+    let mut s = init;
+    for k in 0..NV {
+        s += a[k] * inv_d[k] * b[k];
+    }
+    s
 }
 /// (a, b) scaled onto the disc of radius `r` if outside it.
 fn clip_disc(a: f64, b: f64, r: f64) -> (f64, f64) {
