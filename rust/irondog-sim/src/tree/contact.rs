@@ -51,9 +51,10 @@
 //!   [`ContactParams::max_iterations`] sweeps. A constraint active in the previous step starts
 //!   from its previous impulse (warm start). Everything is fixed-size: no heap; the large work
 //!   arrays are one set per thread, reused without clearing.
-//! - Exact finish ([`ContactParams::exact`]): once a sweep leaves the active set as the sweep
-//!   before it (which contacts are open, stick or slide, which limits push), and every fourth
-//!   sweep whatever it did (the sweeps can cycle), the system that set satisfies is solved
+//! - Exact finish ([`ContactParams::exact`]): once the active set (which contacts are open,
+//!   stick or slide, which limits push) has held for two sweeps running, the warm start's
+//!   counting as one before the first sweep, and every fourth sweep whatever it did (the sweeps
+//!   can cycle), the system that set satisfies is solved
 //!   directly (`active_set`: linear for sticking contacts and limits,
 //!   Newton's method for sliding ones), the guess corrected from its violations a few times,
 //!   and the answer taken if it meets every condition above; otherwise the sweeps go on. On the
@@ -241,9 +242,9 @@ pub struct ContactParams {
     pub max_iterations: usize,
     /// The sweep stops once no impulse changes by more than this (N·s); default 1e-10.
     pub tolerance: f64,
-    /// Whether a sweep that keeps the previous sweep's active set tries the exact solve on it
-    /// (`active_set`: a linear solve, Newton's method for sliding contacts) and stops if that
-    /// is the solution; default true. False: the sweeps alone.
+    /// Whether the sweeps try the exact solve on their active set once it holds (module doc:
+    /// "Exact finish"; `active_set`: a linear solve, Newton's method for sliding contacts) and
+    /// stop if that is the solution; default true. False: the sweeps alone.
     pub exact: bool,
     /// The link boxes against the ground; default [`LinkBox::of_model`].
     pub boxes: [LinkBox; BOXES],
@@ -1045,6 +1046,8 @@ fn sweep(
     // Row r's velocity (A·λ + w)_r.
     let residual = |lambda: &[f64; MAX_ROWS], r: usize| active_set::velocity(p, lambda, r);
     let mut sweeps = 0;
+    // How many sweeps running the active set has held (the warm start's guess counts as one).
+    let mut stable = 1;
     while sweeps < params.max_iterations {
         sweeps += 1;
         let mut change: f64 = 0.0;
@@ -1083,10 +1086,12 @@ fn sweep(
         if change <= params.tolerance {
             break;
         }
-        // Once a sweep keeps the active set (or every RETRY sweeps), solve on it exactly and
-        // stop if that is the solution.
+        // Once the active set has held for two sweeps (the warm start's counting as one before
+        // the first), or every RETRY sweeps, solve on it exactly and stop if that is the
+        // solution.
         let now = active_set::guess(p, lambda);
-        if params.exact && (now == guess || sweeps % RETRY == 0) && !rejected.contains(&Some(now)) {
+        stable = if now == guess { stable + 1 } else { 0 };
+        if params.exact && (stable >= 2 || sweeps % RETRY == 0) && !rejected.contains(&Some(now)) {
             match active_set::solve(p, now, lambda, newton) {
                 Some(exact) => {
                     *lambda = exact;
@@ -1194,8 +1199,10 @@ const DISC_NEWTON_STEPS: usize = 30;
 /// argmin ½·xᵀ·B·x + gᵀ·x over |x| ≤ r, for B = [[b₀, b₁], [b₁, b₂]] positive definite: the
 /// tangential impulse of maximal dissipation, whose slip velocity B·x + g opposes x on the
 /// boundary (Coulomb's law). On the boundary x = −(B + ν·I)⁻¹·g with ν ≥ 0 the root of the
-/// secular equation 1/|x(ν)| = 1/r (Moré and Sorensen's form, nearly linear in ν), found by
-/// Newton's method from ν = 0, kept ≥ 0.
+/// secular equation 1/|x(ν)| = 1/r (Moré and Sorensen's form, nearly linear and concave in ν),
+/// found by Newton's method, kept ≥ 0, from ν₀ = max(0, |g|/r − e_max) (e_max B's larger
+/// eigenvalue): |x(ν₀)| ≥ |g|/(e_max + ν₀) = r, so ν₀ is left of the root and the steps rise
+/// to it; ν₀ is the root when B is a multiple of I.
 fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
     let solve = |nu: f64| {
         let (p, q, s) = (b[0] + nu, b[1], b[2] + nu);
@@ -1217,7 +1224,13 @@ fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
         return (0.0, 0.0);
     }
     let inv_r = 1.0 / r;
-    let mut nu = 0.0;
+    // ν₀ (the doc above).
+    let half_gap = 0.5 * (b[0] - b[2]);
+    let e_max = 0.5 * (b[0] + b[2]) + (half_gap * half_gap + b[1] * b[1]).sqrt();
+    let mut nu = ((g[0] * g[0] + g[1] * g[1]).sqrt() * inv_r - e_max).max(0.0);
+    if nu > 0.0 {
+        (x, w) = solve(nu);
+    }
     for _ in 0..DISC_NEWTON_STEPS {
         let norm = (x.0 * x.0 + x.1 * x.1).sqrt();
         let psi = 1.0 / norm - inv_r;
