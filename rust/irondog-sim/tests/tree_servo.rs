@@ -84,10 +84,10 @@ fn the_implicit_step_applies_the_midpoint_spring_and_end_of_step_damping() {
     };
     let m = mass_matrix(&t, &kin, &arm);
     let bias = bias_forces(&t, &kin, &arm);
-    let Ok(st) = servo_state(&t, &q, &v, Some(&arm.ratio)) else {
+    let Ok(st) = servo_state(&t, &q, &v, Some(&arm)) else {
         panic!("servo state");
     };
-    let Ok(st_plus) = servo_state(&t, &q, &vp, Some(&arm.ratio)) else {
+    let Ok(st_plus) = servo_state(&t, &q, &vp, Some(&arm)) else {
         panic!("servo state");
     };
     let p = servo_params(&robot);

@@ -185,11 +185,11 @@ pub(crate) fn solve(
 struct Reduced<'a> {
     /// C, `nf` × `nf` row-major.
     c: &'a [f64],
-    c0: [f64; MAX_FRICTION],
+    c0: &'a [f64; MAX_FRICTION],
     /// K⁻¹·A_zf, `nz` × `nf` row-major: row `normal[j]` is Y_n of sliding contact j.
     y: &'a [f64],
     /// K⁻¹·(−w_z): the zero-velocity unknowns at x_f = 0.
-    y0: [f64; MAX_ROWS],
+    y0: &'a [f64; MAX_ROWS],
     /// Per sliding contact (the friction unknowns 2j, 2j + 1): its normal's zero-velocity
     /// unknown and its slip scale ρ.
     normal: [usize; MAX_CONTACTS],
@@ -306,9 +306,9 @@ fn newton(
     }
     let sys = Reduced {
         c: &c[..nf * nf],
-        c0,
+        c0: &c0,
         y,
-        y0,
+        y0: &y0,
         normal,
         rho,
         nf,

@@ -40,6 +40,12 @@ pub struct ArmatureTerms {
     pub bias: [f64; NJ],
     /// Per leg, the transmission ratio r = ∂knee/∂servo.
     pub ratio: [f64; 4],
+    /// Per leg, the six-bar's σ(k) (rad: the servo angle relative to the femur,
+    /// [`KneePoint::sigma`]) at the knee clamped into its range; 0 in [`ArmatureTerms::NONE`],
+    /// which evaluates nothing.
+    ///
+    /// [`KneePoint::sigma`]: crate::actuation::KneePoint::sigma
+    pub sigma: [f64; 4],
 }
 
 impl ArmatureTerms {
@@ -49,6 +55,7 @@ impl ArmatureTerms {
         femur_knee: [0.0; 4],
         bias: [0.0; NJ],
         ratio: [1.0; 4],
+        sigma: [0.0; 4],
     };
 
     /// The terms of `model`'s armature at (q, v); [`ArmatureTerms::NONE`] if it has none. An
@@ -77,6 +84,7 @@ impl ArmatureTerms {
             };
             let kd = v[BASE_DOFS + i + 2];
             t.ratio[leg] = r;
+            t.sigma[leg] = p.sigma;
             t.diag[i] = j;
             t.diag[i + 1] = 2.0 * j;
             t.diag[i + 2] = j / (r * r);

@@ -457,13 +457,22 @@ pub fn body_point_jacobian_row(
     p: &Vec3,
     dir: &Vec3,
 ) -> GenVec {
-    project(&body_point_jacobian(model, kin, body, p), dir)
+    let mut cols = [Vec3::zeros(); NV];
+    body_point_jacobian(model, kin, body, p, &mut cols);
+    project(&cols, dir)
 }
 
-/// The columns of the world-velocity Jacobian of point `p` fixed to body `body`: column k is
-/// ṗ per unit of DoF k (zero for the DoFs not between the body and the trunk).
-fn body_point_jacobian(model: &TreeModel, kin: &Kinematics, body: usize, p: &Vec3) -> [Vec3; NV] {
-    let mut cols = [Vec3::zeros(); NV];
+/// The columns of the world-velocity Jacobian of point `p` fixed to body `body` into `cols`
+/// (every column written, in place: a solve's work array): column k is ṗ per unit of DoF k
+/// (zero for the DoFs not between the body and the trunk).
+fn body_point_jacobian(
+    model: &TreeModel,
+    kin: &Kinematics,
+    body: usize,
+    p: &Vec3,
+    cols: &mut [Vec3; NV],
+) {
+    cols[BASE_DOFS..].fill(Vec3::zeros());
     let r0 = kin.rot[0];
     let rel = p - kin.pos[0];
     for k in 0..3 {
@@ -481,7 +490,6 @@ fn body_point_jacobian(model: &TreeModel, kin: &Kinematics, body: usize, p: &Vec
             cols[BASE_DOFS + j] = axis.cross(&(p - kin.pos[b]));
         }
     }
-    cols
 }
 
 /// The Jacobian columns projected on `dir`: a row of J.
@@ -794,7 +802,7 @@ impl ContactSolver {
         let mut deferred = [false; MAX_CONTACTS];
         for (i, pt) in points[..n].iter().enumerate() {
             surface[i] = self.ground.surface_velocity(&pt.at.point);
-            cols[i] = body_point_jacobian(model, kin, pt.body, &pt.at.point);
+            body_point_jacobian(model, kin, pt.body, &pt.at.point, &mut cols[i]);
             let row = &mut normal[i];
             *row = project(&cols[i], &pt.at.normal);
             wn[i] = dot(row, v) - pt.at.normal.dot(&surface[i]);

@@ -78,15 +78,15 @@ pub struct ServoState {
     pub ratio: [f64; 4],
 }
 
-/// The servo state at (q, v). `ratio` gives each leg's r if known (the armature terms carry
-/// it); otherwise it is read from the model's knee map with the servo angle. The knee is
-/// clamped into the six-bar's range, as `RobotWorld` reads it. An `Unstable` error if a leg
-/// angle is not finite.
+/// The servo state at (q, v). `known`, the armature terms at the same q, gives each leg's r
+/// and σ(k); otherwise they are read from the model's knee map. The knee is clamped into the
+/// six-bar's range, as `RobotWorld` reads it. An `Unstable` error if a leg angle is not
+/// finite.
 pub fn servo_state(
     model: &TreeModel,
     q: &[f64; NQ],
     v: &GenVec,
-    ratio: Option<&[f64; 4]>,
+    known: Option<&ArmatureTerms>,
 ) -> Result<ServoState> {
     let [lo, hi] = model.knee_map.knee_range();
     let mut out = ServoState {
@@ -103,12 +103,14 @@ pub fn servo_state(
                 message: format!("leg {leg}'s femur or knee angle is not finite ({qf}, {k})"),
             });
         }
-        let p = model.knee_map.eval(k.clamp(lo, hi));
-        let servo = p.sigma - s * qf;
-        let r = match ratio {
-            Some(r) => r[leg],
-            None => p.ratio(),
+        let (sigma, r) = match known {
+            Some(arm) => (arm.sigma[leg], arm.ratio[leg]),
+            None => {
+                let p = model.knee_map.eval(k.clamp(lo, hi));
+                (p.sigma, p.ratio())
+            }
         };
+        let servo = sigma - s * qf;
         let w = &v[BASE_DOFS + i..BASE_DOFS + i + 3];
         out.angle[i] = q[7 + i];
         out.angle[i + 1] = qf;
@@ -299,8 +301,8 @@ impl TreeServos {
         h: &mut GenMat,
         rhs: &mut GenVec,
     ) -> Result<()> {
-        let ratio = model.armature.map(|_| &arm.ratio);
-        let st = servo_state(model, q, v, ratio)?;
+        let known = model.armature.map(|_| arm);
+        let st = servo_state(model, q, v, known)?;
         self.state = st;
         self.side = model.side;
         let p = self.bank.params();
