@@ -102,10 +102,15 @@ HYPERPARAM_KEYS = (
     "n_envs",
     "n_timesteps",
     "frame_stack",
+    "privileged_critic",
     "policy",
     "policy_kwargs",
     "normalize",
 )
+"""Every key a hyperparams entry may have. ``privileged_critic`` (default false): PPO's critic
+also reads the simulator's state (``irondog.critic.PRIVILEGED_LAYOUT``, appended after the
+observation by ``irondog.critic.PrivilegedObs``) while the actor reads the observation alone
+(``irondog.critic.AsymmetricPolicy``; ``policy`` must then be ``MlpPolicy``)."""
 
 DEFAULT_CHECKPOINT_FREQ = 100_000
 """``--checkpoint-freq``'s default for a new run."""
@@ -291,6 +296,15 @@ def check_hyperparams(hp: dict[str, Any]) -> None:
             raise ValueError(f"hyperparams.{key}: expected a finite number, got {v!r}")
     if not isinstance(hp.get("policy", "MlpPolicy"), str):
         raise ValueError(f"hyperparams.policy: expected a policy name, got {hp['policy']!r}")
+    privileged = hp.get("privileged_critic", False)
+    if not isinstance(privileged, bool):
+        raise ValueError(
+            f"hyperparams.privileged_critic: expected true or false, got {privileged!r}"
+        )
+    if privileged and hp.get("policy", "MlpPolicy") != "MlpPolicy":
+        raise ValueError(
+            f"hyperparams.policy: expected 'MlpPolicy' with privileged_critic, got {hp['policy']!r}"
+        )
     for key in ("policy_kwargs", "normalize"):
         if not isinstance(hp.get(key) or {}, dict):
             raise ValueError(f"hyperparams.{key}: expected a mapping, got {hp[key]!r}")
@@ -449,18 +463,26 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
     frames = int(hp.get("frame_stack", 1))
     if frames > 1:
         env = VecFrameStack(env, frames)
+    kwargs = _policy_kwargs(hp.get("policy_kwargs"))
+    policy: Any = hp.get("policy", "MlpPolicy")
+    if hp.get("privileged_critic", False):
+        from irondog.critic import AsymmetricPolicy, PrivilegedObs
+
+        env = PrivilegedObs(env)
+        policy = AsymmetricPolicy
+        kwargs["actor_obs"] = env.actor_obs
     tb = str(p.run_dir / "tb") if args.tensorboard else None
     if p.session == 0:
         gamma = float(hp.get("gamma", 0.99))  # PPO's default
         venv = VecNormalize(env, gamma=gamma, **dict(hp.get("normalize") or {}))
         model = PPO(
-            hp.get("policy", "MlpPolicy"),
+            policy,
             venv,
             seed=seed,
             device="cpu",
             verbose=args.verbose,
             tensorboard_log=tb,
-            policy_kwargs=_policy_kwargs(hp.get("policy_kwargs")),
+            policy_kwargs=kwargs,
             **{k: hp[k] for k in PPO_KEYS if k in hp},
         )
         return model, venv
