@@ -610,6 +610,14 @@ def test_yaml_reads_scientific_notation_as_numbers(tmp_path: Path) -> None:
             {"hyperparam": ("frame_stack=0",)},
             "hyperparams.frame_stack: expected an integer ≥ 1, got 0",
         ),
+        (
+            {"hyperparam": ("privileged_critic=1",)},
+            "hyperparams.privileged_critic: expected true or false, got 1",
+        ),
+        (
+            {"hyperparam": ("privileged_critic=true", "policy=CnnPolicy")},
+            "hyperparams.policy: expected 'MlpPolicy' with privileged_critic, got 'CnnPolicy'",
+        ),
         ({"hyperparam": ("gamma_=0.9",)}, "hyperparam: expected a key among"),
         ({"config_override": ("task.nope=1",)}, "task.nope"),
         (

@@ -184,6 +184,8 @@ class RunPolicy:
     normalization is frozen. A run with ``frame_stack`` k > 1 acts on its last k observations
     (:class:`irondog.history.ObsStack`, as SB3's ``VecFrameStack`` stacked them in training):
     :meth:`reset` starts them, and an ``act`` without a reset of that batch size starts them too.
+    A run trained with ``privileged_critic`` takes :data:`irondog.critic.PRIVILEGED_SIZE` more
+    entries after those, which only its critic reads: :meth:`model_input` passes them as zeros.
     """
 
     path: Path
@@ -195,6 +197,8 @@ class RunPolicy:
     vecnorm: Any = field(default=None, repr=False)
     history: ObsStack | None = field(default=None, repr=False)
     """The frames of the episodes under way; ``None`` until the first ``act`` after a reset."""
+    privileged: int = 0
+    """The critic's entries after the actor's (0 unless the run has ``privileged_critic``)."""
 
     def __post_init__(self) -> None:
         model_path, norm_path, run = _run_files(self.path)
@@ -203,6 +207,10 @@ class RunPolicy:
         saved = read_yaml(run / "config.yml")
         self.action_mode = str(saved["env_kwargs"].get("action_mode", "residual_foot"))
         self.frame_stack = int(saved["hyperparams"].get("frame_stack", 1))
+        if saved["hyperparams"].get("privileged_critic", False):
+            from irondog.critic import PRIVILEGED_SIZE
+
+            self.privileged = PRIVILEGED_SIZE
         self.name = self.name or (run.name if model_path.parent == run else model_path.stem)
         self.model = PPO.load(str(model_path), device="cpu")
         with norm_path.open("rb") as f:
@@ -224,10 +232,18 @@ class RunPolicy:
             return self.history.reset(obs)
         return self.history.push(obs)
 
+    def model_input(self, x: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
+        """The model's raw input for the actor's inputs ``x`` (N, frame_stack · OBS_SIZE): ``x``,
+        with :attr:`privileged` zeros appended (the critic's entries, which the actor's
+        actions do not depend on)."""
+        if not self.privileged:
+            return x
+        return np.concatenate([x, np.zeros((len(x), self.privileged), dtype=np.float32)], axis=1)
+
     def act(self, obs: npt.NDArray[np.float32], sim: _native.BatchSim) -> npt.NDArray[np.float32]:
-        """The model's actions on the normalized inputs (:meth:`policy_input`), clipped to
-        [-1, 1]."""
-        x = self.policy_input(obs)
+        """The model's actions on the normalized inputs (:meth:`policy_input`, then
+        :meth:`model_input`), clipped to [-1, 1]."""
+        x = self.model_input(self.policy_input(obs))
         x = self.vecnorm.normalize_obs(x) if self.vecnorm is not None else x
         action, _ = self.model.predict(x, deterministic=self.deterministic)
         return np.clip(np.asarray(action, dtype=np.float32), -1.0, 1.0)

@@ -4,7 +4,8 @@
 ``vecnormalize.pkl``, ``config.yml``) or one of its checkpoints, as train/evaluate.py finds them,
 and writes one graph from the raw observation (batch, 55) float32 to the action (batch, 12); a
 run trained with ``frame_stack`` k > 1 takes its last k observations stacked, oldest first
-(batch, k·55; :class:`irondog.history.ObsStack`):
+(batch, k·55; :class:`irondog.history.ObsStack`). A run trained with ``privileged_critic``
+(``irondog.critic``) has the same input: the critic's entries are not part of the actor's.
 
 1. VecNormalize's observation normalisation, folded in exactly as ``normalize_obs`` computes it:
    ``(obs - mean) / sqrt(var + epsilon)`` in float64, clipped to ±``clip_obs``, then float32;
@@ -68,7 +69,7 @@ class Args:
 
 def sb3_actions(policy: RunPolicy, obs: npt.NDArray[np.float32]) -> npt.NDArray[np.float32]:
     """SB3's deterministic actions for raw observations: ``predict(normalize_obs(obs))``."""
-    x = policy.vecnorm.normalize_obs(obs)
+    x = policy.vecnorm.normalize_obs(policy.model_input(obs))
     action, _ = policy.model.predict(x, deterministic=True)
     return np.asarray(action, dtype=np.float32)
 
@@ -81,17 +82,21 @@ def _input_size(policy: RunPolicy) -> int:
 def _normalisation(
     policy: RunPolicy,
 ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], float]:
-    """(mean, sqrt(var + epsilon), clip_obs) of a run's VecNormalize; identity if it does not
-    normalize observations."""
+    """(mean, sqrt(var + epsilon), clip_obs) of a run's VecNormalize over the actor's inputs
+    (a privileged critic's entries after them dropped); identity if it does not normalize
+    observations."""
     vecnorm = policy.vecnorm
     n = _input_size(policy)
     if not vecnorm.norm_obs:
         return np.zeros(n), np.ones(n), float("inf")
     mean = np.asarray(vecnorm.obs_rms.mean, dtype=np.float64)
     std = np.sqrt(np.asarray(vecnorm.obs_rms.var, dtype=np.float64) + vecnorm.epsilon)
-    if mean.shape != (n,):
-        raise ValueError(f"run: expected VecNormalize statistics of shape ({n},), got {mean.shape}")
-    return mean, std, float(vecnorm.clip_obs)
+    full = n + policy.privileged
+    if mean.shape != (full,):
+        raise ValueError(
+            f"run: expected VecNormalize statistics of shape ({full},), got {mean.shape}"
+        )
+    return mean[:n], std[:n], float(vecnorm.clip_obs)
 
 
 def metadata(policy: RunPolicy, scenario: dict[str, Any]) -> dict[str, str]:

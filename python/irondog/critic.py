@@ -128,7 +128,7 @@ class PrivilegedObs(VecEnvWrapper):
         )
 
 
-class SplitMlpExtractor(nn.Module):
+class SplitMlpExtractor(MlpExtractor):
     """SB3's ``MlpExtractor`` with the actor's MLP on the first ``actor_obs`` features and the
     critic's on all of them (the same ``net_arch`` and activation for both)."""
 
@@ -140,27 +140,19 @@ class SplitMlpExtractor(nn.Module):
         activation_fn: type[nn.Module],
         device: Any,
     ) -> None:
-        super().__init__()
         if not 0 < actor_obs <= feature_dim:
             raise ArgumentError(
                 f"actor_obs: expected an integer in [1, {feature_dim}], got {actor_obs}"
             )
-        actor = MlpExtractor(actor_obs, net_arch, activation_fn, device)
-        critic = MlpExtractor(feature_dim, net_arch, activation_fn, device)
+        super().__init__(feature_dim, net_arch, activation_fn, device)
         self.actor_obs = actor_obs
-        self.policy_net = actor.policy_net
-        self.value_net = critic.value_net
-        self.latent_dim_pi = actor.latent_dim_pi
-        self.latent_dim_vf = critic.latent_dim_vf
+        self.policy_net = MlpExtractor(actor_obs, net_arch, activation_fn, device).policy_net
 
     def forward(self, features: Any) -> tuple[Any, Any]:
         return self.forward_actor(features), self.forward_critic(features)
 
     def forward_actor(self, features: Any) -> Any:
         return self.policy_net(features[..., : self.actor_obs])
-
-    def forward_critic(self, features: Any) -> Any:
-        return self.value_net(features)
 
 
 class AsymmetricPolicy(ActorCriticPolicy):
