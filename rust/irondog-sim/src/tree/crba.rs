@@ -20,12 +20,24 @@ pub fn mass_matrix(model: &TreeModel, kin: &Kinematics, arm: &ArmatureTerms) -> 
 
 /// [`mass_matrix`] into `h` (every entry written).
 pub fn mass_matrix_into(model: &TreeModel, kin: &Kinematics, arm: &ArmatureTerms, h: &mut GenMat) {
+    *h = [[0.0; NV]; NV];
+    mass_matrix_pattern_into(model, kin, arm, h);
+}
+
+/// [`mass_matrix_into`] without clearing `h`: only the entries of M's branch-induced pattern
+/// are written (each DoF with itself and its ancestors, in both triangles); the others, zero in
+/// M, are left as they are. [`Ltdl`](super::ltdl::Ltdl) reads only that pattern.
+pub fn mass_matrix_pattern_into(
+    model: &TreeModel,
+    kin: &Kinematics,
+    arm: &ArmatureTerms,
+    h: &mut GenMat,
+) {
     let mut ic = model.inertia;
     for b in (1..NB).rev() {
         let up = ic[b].to_parent(&kin.x_parent[b]);
         ic[model.parent[b]] += up;
     }
-    *h = [[0.0; NV]; NV];
     for b in 1..NB {
         let j = body_joint(b);
         let i = BASE_DOFS + j;

@@ -27,7 +27,7 @@
 
 use super::armature::ArmatureTerms;
 use super::contact::{ContactParams, ContactSolver, Contacts};
-use super::crba::mass_matrix_into;
+use super::crba::mass_matrix_pattern_into;
 use super::ground::TreeGround;
 use super::kinematics::{Kinematics, trunk_rotation};
 use super::ltdl::Ltdl;
@@ -77,18 +77,17 @@ pub fn integrate(q: &[f64; NQ], v: &GenVec, dt: f64) -> [f64; NQ] {
 /// mass.
 pub const FIXED_TRUNK_INERTIA: f64 = 1.0e12;
 
-/// A step's large work arrays, one set per thread ([`STEP_SCRATCH`]) so that no stepper holds
-/// them and none is copied per step: the mass matrix at the start of the step and, per pass,
-/// its copy with the servos' implicit terms factorised in place.
+/// A step's large work array, one per thread ([`STEP_SCRATCH`]) so that no stepper holds it
+/// and none is copied per step: per pass, the mass matrix with the servos' implicit terms,
+/// factorised in place. Only M's branch-induced pattern is written and read
+/// ([`mass_matrix_pattern_into`]).
 struct StepScratch {
-    h0: GenMat,
     factors: Ltdl,
 }
 
 thread_local! {
     static STEP_SCRATCH: std::cell::RefCell<StepScratch> = const {
         std::cell::RefCell::new(StepScratch {
-            h0: [[0.0; NV]; NV],
             factors: Ltdl::IDENTITY,
         })
     };
@@ -337,8 +336,7 @@ impl TreeStepper {
         let m = &self.model;
         let kin = &self.kin;
         let arm = ArmatureTerms::new(m, &self.q, &self.v)?;
-        let StepScratch { h0, factors } = scratch;
-        mass_matrix_into(m, kin, &arm, h0);
+        let StepScratch { factors } = scratch;
         let bias = bias_forces(m, kin, &arm);
         let rhs0: GenVec = std::array::from_fn(|i| tau[i] - bias[i]);
         self.contacts.set_time(self.time, self.dt);
@@ -352,7 +350,8 @@ impl TreeStepper {
         // solve starts from the committed warm start; the last pass's is committed below.
         let mut pass = 0;
         let (v, contacts) = loop {
-            factors.l = *h0;
+            // The same M each pass (a re-solve rebuilds it: cheaper than keeping a copy).
+            mass_matrix_pattern_into(m, kin, &arm, &mut factors.l);
             let mut rhs = rhs0;
             if let Some(s) = servos.as_mut() {
                 s.load(m, &self.q, &self.v, &arm, self.dt, &mut factors.l, &mut rhs)?;
