@@ -3,7 +3,8 @@
 # evaluates a run on that; this block is evaluate.py's scenario for the trot baseline alone).
 # Numbers may be written 3e-4 (read as numbers, YAML 1.2 style). `config` is a dict of dotted
 # overrides or a partial TOML path relative to this file; `max_episode_steps` sets its
-# task.max_episode_steps.
+# task.max_episode_steps. `privileged_critic` (false here) gives PPO's critic the simulator's
+# state as well (irondog.critic; train/README.md, "Training").
 #
 # The default scenario: velocity commands drawn per episode (vx 0.05-0.2 m/s, yaw rate
 # ±0.2 rad/s) on flat ground with ±10 % link masses and servo strength. The open-loop trot
@@ -41,6 +42,7 @@ irondog/Trot-v0:
     norm_obs: true
     norm_reward: true
     clip_obs: 10.0
+  privileged_critic: false
   env_kwargs:
     action_mode: residual_foot
     terrain: flat

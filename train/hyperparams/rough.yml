@@ -5,10 +5,10 @@
 #
 # The ground: rough up to ±4 cm (rough_amplitude 0.04) through the terrain curriculum
 # (docs/envs.md, "Terrain curriculum"): 10 levels of 0, 0.44, …, 4 cm; every env starts flat and
-# goes up a level after an episode that walked more than 0.6 of its commanded distance, down one
-# below 0.5 (legged_gym's half). 0.6 and not the default 0.8: the open-loop trot walks 0.69 of
-# its 0.2 m/s command on flat ground and 0.33 of it at ±2 cm (docs/envs.md, tree engine), so the
-# starting policy climbs the first levels and stalls in the low ones unless it walks better.
+# goes up a level after an episode that walked more than 0.8 of its commanded distance
+# (legged_gym's threshold), down one below 0.5 (legged_gym's half). Runs 1-2 used 0.6, since the
+# open-loop trot walks 0.69 of its 0.2 m/s command on flat ground and 0.33 of it at ±2 cm; with
+# 0.8 (runs 3b on) only a policy that walks better than the trot climbs.
 #
 # Pushes: velocity kicks of up to 0.5 m/s at 0.3 per second, about 6 per 20 s episode, 3.3 s
 # apart on average: more than six 0.5 s trot cycles to recover between two. Run D's kicks of up
@@ -18,23 +18,30 @@
 # (heading hold off, as ppo.yml). Randomization: friction 0.6-1.2, link masses and servo strength
 # ±10 %, a payload of 0-0.5 kg, a command latency of 0-2 control steps.
 #
-# Rewards: velocity tracking dominates (2.0 and 1.0 per step at best, ppo.yml's kernels); the
+# Rewards: velocity tracking dominates (2.0 and 1.5 per step at best, ppo.yml's kernels); the
 # alive bonus is 0.5, half ppo.yml's, so that standing still at the mean command (0.125 m/s: the
 # linear kernel gives 2·exp(−0.125²/0.1²) = 0.42 instead of 2.0) loses to walking even though a
 # fall still forfeits the rest of the episode's bonus. Feet air time (legged_gym's) with a
 # 0.2 s target: the trot's swings (about 0.24 s as counted, docs/envs.md) earn about
 # 5 · 0.04 = 0.2 per touchdown, shuffles and standing earn nothing; collisions of the trunk,
-# femurs or tibias with the ground cost 1 each per step; orientation, energy (the torque
-# penalty: Σ|τ·ω|), action rate, foot slip and height keep the shipped scales, written out here.
+# femurs or tibias with the ground cost 1 each per step; orientation costs 3.0 (three times the
+# shipped scale); energy (the torque penalty: Σ|τ·ω|), action rate, foot slip and height keep the
+# shipped scales, written out here.
 #
-# The budget: 6 M steps, inside issue 13's 30 min: the first full run trained them in 959 s
-# (6 256 env steps/s) on the 2-core machine; the run and the tuning runs after it are in
-# train/README.md, "The rough scenario".
+# Authority and weights: a residual of ±5 cm per foot axis (task.action.foot_scale 0.05, the
+# shipped ±3 cm cannot lift a foot over the bumps), yaw tracking 1.5 and orientation -3.0 (runs
+# 4b and 5a). The critic also reads the simulator's state (privileged_critic, irondog.critic): the
+# actor, which runs on the robot, reads the observation alone.
+#
+# The budget: 14 M steps of 64 envs × 64 steps (the same 4 096-step rollout as 16 × 256, with a
+# quarter of the Python calls per step), inside issue 13's 30 min: runs 11c, 11c-s1 and 11c-s2
+# trained them in 1251-1358 s (10 306-11 193 env steps/s) on the 2-core machine. These runs and
+# the ones before them are in train/README.md, "The rough scenario".
 irondog/Trot-v0:
-  n_envs: 16
-  n_timesteps: 6000000
+  n_envs: 64
+  n_timesteps: 14000000
   policy: MlpPolicy
-  n_steps: 256
+  n_steps: 64
   batch_size: 1024
   n_epochs: 5
   gamma: 0.99
@@ -55,6 +62,7 @@ irondog/Trot-v0:
     norm_obs: true
     norm_reward: true
     clip_obs: 10.0
+  privileged_critic: true
   env_kwargs:
     action_mode: residual_foot
     terrain: rough
@@ -65,7 +73,7 @@ irondog/Trot-v0:
       task.terrain.curriculum: true
       task.terrain.curriculum_levels: 10
       task.terrain.curriculum_start: 0
-      task.terrain.curriculum_up: 0.6
+      task.terrain.curriculum_up: 0.8
       task.terrain.curriculum_down: 0.5
       task.randomization.push_velocity: 0.5
       task.randomization.push_rate: 0.3
@@ -79,14 +87,15 @@ irondog/Trot-v0:
       task.randomization.latency: [0, 2]
       task.reward.scales.tracking_lin_vel: 2.0
       task.reward.tracking_sigma: 0.1
-      task.reward.scales.tracking_yaw_rate: 1.0
+      task.reward.scales.tracking_yaw_rate: 1.5
       task.reward.yaw_tracking_sigma: 0.2
       task.reward.scales.alive: 0.5
       task.reward.scales.feet_air_time: 5.0
       task.reward.feet_air_time_target: 0.2
       task.reward.scales.collision: -1.0
-      task.reward.scales.orientation: -1.0
+      task.reward.scales.orientation: -3.0
       task.reward.scales.energy: -1.0e-3
       task.reward.scales.action_rate: -0.01
       task.reward.scales.foot_slip: -1.0
       task.reward.scales.height: -50.0
+      task.action.foot_scale: 0.05
