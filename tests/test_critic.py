@@ -4,6 +4,7 @@ not read them; train.py, evaluate.py and export.py with ``privileged_critic``.""
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -27,7 +28,6 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "train"))
 import evaluate  # noqa: E402
 import export  # noqa: E402
-import train  # noqa: E402
 
 OBS = _native.OBS_SIZE
 
@@ -132,21 +132,14 @@ def test_actor_obs_out_of_range_is_an_error(bad: int) -> None:
         _policy(bad)
 
 
-def test_a_privileged_run_trains_evaluates_and_exports(tmp_path: Path) -> None:
+def test_a_privileged_run_trains_evaluates_and_exports(
+    tmp_path: Path, tiny_train: Callable[..., Path]
+) -> None:
     """train.py with ``privileged_critic``: the model's input is the observation and the
     features; evaluate.py acts on the observation alone; export.py writes the actor on (batch,
     55), with SB3's actions to 1e-5."""
-    run = tmp_path / "run"
-    train.main(
-        train.Args(
-            total_timesteps=512,
-            num_envs=4,
-            run_dir=run,
-            hyperparam=("privileged_critic=true", "n_steps=64", "batch_size=128"),
-            checkpoint_freq=0,
-            progress_bar=False,
-            tensorboard=False,
-        )
+    run = tiny_train(
+        tmp_path / "run", 512, "privileged_critic=true", "n_steps=64", "batch_size=128"
     )
     sb3 = evaluate.RunPolicy(run)
     assert sb3.privileged == PRIVILEGED_SIZE
