@@ -11,9 +11,14 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from irondog import _native
-from irondog.errors import ArgumentError, ConfigError, IronDogError, UnreachableError
-from irondog.robot import ConfigArg, make_robot
+from irondog._cpu import check_cpu
+
+# Before the extension is loaded: on a CPU without its instructions loading it would crash.
+check_cpu()
+
+from irondog import _native  # noqa: E402
+from irondog.errors import ArgumentError, ConfigError, IronDogError, UnreachableError  # noqa: E402
+from irondog.robot import ConfigArg, make_robot  # noqa: E402
 
 __version__: str = _native.__version__
 
