@@ -600,7 +600,8 @@ def test_yaml_reads_scientific_notation_as_numbers(tmp_path: Path) -> None:
     [
         (
             {"hyperparam": ("learning_rate=abc",)},
-            "hyperparams.learning_rate: expected a finite number, got 'abc'",
+            "hyperparams.learning_rate: expected a finite number or lin_<rate> with a rate > 0, "
+            "got 'abc'",
         ),
         (
             {"hyperparam": ("n_steps=64.5",)},
@@ -619,6 +620,15 @@ def test_yaml_reads_scientific_notation_as_numbers(tmp_path: Path) -> None:
             "hyperparams.policy: expected 'MlpPolicy' with privileged_critic, got 'CnnPolicy'",
         ),
         ({"hyperparam": ("gamma_=0.9",)}, "hyperparam: expected a key among"),
+        (
+            {"hyperparam": ("learning_rate=lin_x",)},
+            "hyperparams.learning_rate: expected a finite number or lin_<rate> with a rate > 0, "
+            "got 'lin_x'",
+        ),
+        (
+            {"hyperparam": ("learning_rate=exp_3e-4",)},
+            "hyperparams.learning_rate: expected a finite number or lin_<rate>",
+        ),
         ({"config_override": ("task.nope=1",)}, "task.nope"),
         (
             {"terrain": "moon"},
@@ -639,6 +649,15 @@ def test_train_rejects_bad_arguments_before_anything(
     with pytest.raises(ValueError, match=re.escape(message)):
         train.plan(args)
     assert not (tmp_path / "run").exists()
+
+
+def test_a_linear_learning_rate_decays_to_zero_over_training() -> None:
+    schedule = train.learning_rate("lin_3e-4")
+    assert callable(schedule)
+    assert [schedule(p) for p in (1.0, 0.5, 0.0)] == [3e-4, 1.5e-4, 0.0]
+    assert train.learning_rate(1e-4) == 1e-4
+    kw = train.ppo_kwargs({"learning_rate": "lin_1e-3", "n_steps": 8, "n_envs": 2})
+    assert sorted(kw) == ["learning_rate", "n_steps"] and kw["learning_rate"](0.25) == 2.5e-4
 
 
 def test_train_builds_the_model_before_the_run_folder(tmp_path: Path) -> None:

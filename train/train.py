@@ -23,6 +23,7 @@ import math
 import shlex
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Annotated, Any
@@ -90,7 +91,42 @@ FLOAT_KEYS = (
     "max_grad_norm",
     "target_kl",
 )
-"""Hyperparameters that are numbers (``target_kl`` may also be null)."""
+"""Hyperparameters that are numbers (``target_kl`` may also be null, and ``learning_rate`` a
+linear schedule: :func:`learning_rate`)."""
+
+LINEAR_PREFIX = "lin_"
+"""``learning_rate: lin_3e-4`` (rl-baselines3-zoo's form) decays the rate linearly from 3e-4 at
+the start of training to 0 at its end."""
+
+
+def ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """The :data:`PPO_KEYS` of ``hp`` as ``stable_baselines3.PPO`` takes them (a
+    ``learning_rate`` through :func:`learning_rate`)."""
+    kw = {k: hp[k] for k in PPO_KEYS if k in hp}
+    if "learning_rate" in kw:
+        kw["learning_rate"] = learning_rate(kw["learning_rate"])
+    return kw
+
+
+def learning_rate(value: float | str) -> float | Callable[[float], float]:
+    """PPO's ``learning_rate`` for a hyperparams value: a number as it is, or for
+    ``lin_<rate>`` the schedule ``progress_remaining · rate`` (SB3's progress runs from 1 at the
+    start of a ``learn`` call to 0 at its end); ``ValueError`` for any other string."""
+    if isinstance(value, str):
+        rate = math.nan
+        if value.startswith(LINEAR_PREFIX):
+            try:
+                rate = float(value[len(LINEAR_PREFIX) :])
+            except ValueError:
+                pass
+        if not (math.isfinite(rate) and rate > 0.0):
+            raise ValueError(
+                "hyperparams.learning_rate: expected a finite number or lin_<rate> with a rate > "
+                f"0, got {value!r}"
+            )
+        return lambda progress_remaining: progress_remaining * rate
+    return value
+
 
 PPO_KEYS = tuple(
     k for k in (*INT_KEYS, *FLOAT_KEYS) if k not in ("n_envs", "n_timesteps", "frame_stack")
@@ -292,6 +328,9 @@ def check_hyperparams(hp: dict[str, Any]) -> None:
         v = hp.get(key, 0.0)
         if v is None and key == "target_kl":
             continue
+        if key == "learning_rate" and isinstance(v, str):
+            learning_rate(v)
+            continue
         if isinstance(v, bool) or not isinstance(v, int | float) or not math.isfinite(v):
             raise ValueError(f"hyperparams.{key}: expected a finite number, got {v!r}")
     if not isinstance(hp.get("policy", "MlpPolicy"), str):
@@ -483,7 +522,7 @@ def _build(args: Args, p: Plan) -> tuple[PPO, VecNormalize]:
             verbose=args.verbose,
             tensorboard_log=tb,
             policy_kwargs=kwargs,
-            **{k: hp[k] for k in PPO_KEYS if k in hp},
+            **ppo_kwargs(hp),
         )
         return model, venv
     venv = VecNormalize.load(str(p.run_dir / "vecnormalize.pkl"), env)
