@@ -110,8 +110,9 @@ def ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
 
 def learning_rate(value: float | str) -> float | Callable[[float], float]:
     """PPO's ``learning_rate`` for a hyperparams value: a number as it is, or for
-    ``lin_<rate>`` the schedule ``progress_remaining · rate`` (SB3's progress runs from 1 at the
-    start of a ``learn`` call to 0 at its end); ``ValueError`` for any other string."""
+    ``lin_<rate>`` the schedule ``progress_remaining · rate`` (SB3's progress: 1 − the run's
+    steps so far / the steps at the session's end, so 1 at a run's start and 0 at each session's
+    end); ``ValueError`` for any other string."""
     if isinstance(value, str):
         rate = math.nan
         if value.startswith(LINEAR_PREFIX):
