@@ -35,8 +35,10 @@
 #
 # The budget: 14 M steps of 64 envs × 64 steps (the same 4 096-step rollout as 16 × 256, with a
 # quarter of the Python calls per step), inside issue 13's 30 min: runs 11c, 11c-s1 and 11c-s2
-# trained them in 1251-1358 s (10 306-11 193 env steps/s) on the 2-core machine. These runs and
-# the ones before them are in train/README.md, "The rough scenario".
+# trained them in 1251-1358 s (10 306-11 193 env steps/s) on the 2-core machine. The learning
+# rate decays linearly from 3e-4 to 0 over them (lin_3e-4; runs 12b, 12b-s1 and 12b-s2: a vx
+# RMS of 0.090-0.100 against 11c's seeds' 0.109-0.114 at a constant 3e-4). These runs and the
+# ones before them are in train/README.md, "The rough scenario".
 irondog/Trot-v0:
   n_envs: 64
   n_timesteps: 14000000
@@ -46,7 +48,7 @@ irondog/Trot-v0:
   n_epochs: 5
   gamma: 0.99
   gae_lambda: 0.95
-  learning_rate: 3.0e-4
+  learning_rate: lin_3e-4
   clip_range: 0.2
   ent_coef: 0.0
   vf_coef: 0.5

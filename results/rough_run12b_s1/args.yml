@@ -1,0 +1,22 @@
+total_timesteps: null
+num_envs: null
+seed: 1
+terrain: null
+action_mode: null
+gait: null
+max_episode_steps: null
+physics: null
+config_override: []
+hyperparam:
+- learning_rate=lin_3e-4
+env_id: null
+hyperparams: train/hyperparams/rough.yml
+run_dir: /tmp/s13/run12b_s1
+resume: null
+checkpoint_freq: null
+num_threads: 1
+torch_threads: 1
+progress_bar: false
+tensorboard: true
+json: /tmp/s13/run12b_s1_train.json
+verbose: 0
