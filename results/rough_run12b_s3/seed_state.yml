@@ -1,0 +1,3 @@
+seed: 3
+sessions: 1
+last_session_seed: 3
