@@ -37,8 +37,10 @@
 # quarter of the Python calls per step), inside issue 13's 30 min: runs 11c, 11c-s1 and 11c-s2
 # trained them in 1251-1358 s (10 306-11 193 env steps/s) on the 2-core machine. The learning
 # rate decays linearly from 3e-4 to 0 over them (lin_3e-4; runs 12b, 12b-s1 and 12b-s2: a vx
-# RMS of 0.090-0.100 against 11c's seeds' 0.109-0.114 at a constant 3e-4). These runs and the
-# ones before them are in train/README.md, "The rough scenario".
+# RMS of 0.087-0.100 over four seeds against 11c's seeds' 0.109-0.114 at a constant 3e-4). Run
+# 12b-s3, this file with --seed 3 alone on the machine, took 2046 s on a day it ran 29% slower
+# than in 11c's: over the 30 min. These runs and the ones before them are in train/README.md,
+# "The rough scenario".
 irondog/Trot-v0:
   n_envs: 64
   n_timesteps: 14000000
