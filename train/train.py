@@ -99,6 +99,37 @@ LINEAR_PREFIX = "lin_"
 the start of training to 0 at its end."""
 
 
+PPO_KEYS = tuple(
+    k for k in (*INT_KEYS, *FLOAT_KEYS) if k not in ("n_envs", "n_timesteps", "frame_stack")
+)
+"""The ppo.yml keys passed to ``stable_baselines3.PPO`` as they are."""
+
+HYPERPARAM_KEYS = (
+    *PPO_KEYS,
+    "n_envs",
+    "n_timesteps",
+    "frame_stack",
+    "privileged_critic",
+    "policy",
+    "policy_kwargs",
+    "normalize",
+)
+"""Every key a hyperparams entry may have. ``privileged_critic`` (default false): PPO's critic
+also reads the simulator's state (``irondog.critic.PRIVILEGED_LAYOUT``, appended after the
+observation by ``irondog.critic.PrivilegedObs``) while the actor reads the observation alone
+(``irondog.critic.AsymmetricPolicy``; ``policy`` must then be ``MlpPolicy``)."""
+
+
+DEFAULT_CHECKPOINT_FREQ = 100_000
+"""``--checkpoint-freq``'s default for a new run."""
+
+SEED_STATE = "seed_state.yml"
+"""The run folder's seed stream state: the run's seed and its training sessions so far."""
+
+SEED_END = 2**32
+"""Seeds are below this (SB3's ``set_random_seed`` seeds numpy's legacy generator)."""
+
+
 def ppo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     """The :data:`PPO_KEYS` of ``hp`` as ``stable_baselines3.PPO`` takes them (a
     ``learning_rate`` through :func:`learning_rate`)."""
@@ -127,36 +158,6 @@ def learning_rate(value: float | str) -> float | Callable[[float], float]:
             )
         return lambda progress_remaining: progress_remaining * rate
     return value
-
-
-PPO_KEYS = tuple(
-    k for k in (*INT_KEYS, *FLOAT_KEYS) if k not in ("n_envs", "n_timesteps", "frame_stack")
-)
-"""The ppo.yml keys passed to ``stable_baselines3.PPO`` as they are."""
-
-HYPERPARAM_KEYS = (
-    *PPO_KEYS,
-    "n_envs",
-    "n_timesteps",
-    "frame_stack",
-    "privileged_critic",
-    "policy",
-    "policy_kwargs",
-    "normalize",
-)
-"""Every key a hyperparams entry may have. ``privileged_critic`` (default false): PPO's critic
-also reads the simulator's state (``irondog.critic.PRIVILEGED_LAYOUT``, appended after the
-observation by ``irondog.critic.PrivilegedObs``) while the actor reads the observation alone
-(``irondog.critic.AsymmetricPolicy``; ``policy`` must then be ``MlpPolicy``)."""
-
-DEFAULT_CHECKPOINT_FREQ = 100_000
-"""``--checkpoint-freq``'s default for a new run."""
-
-SEED_STATE = "seed_state.yml"
-"""The run folder's seed stream state: the run's seed and its training sessions so far."""
-
-SEED_END = 2**32
-"""Seeds are below this (SB3's ``set_random_seed`` seeds numpy's legacy generator)."""
 
 
 def check_seed(seed: int | None) -> None:
