@@ -402,7 +402,8 @@ impl Reduced<'_> {
             if size.is_nan() || size <= 0.0 {
                 return None;
             }
-            let hat = [za / size, zb / size];
+            let inv_size = 1.0 / size;
+            let hat = [za * inv_size, zb * inv_size];
             f[q] = x[q] - self.mu * ln * hat[0];
             f[q + 1] = x[q + 1] - self.mu * ln * hat[1];
             slips[j] = (ln, hat, size);
@@ -457,12 +458,13 @@ fn ldlt(k: &mut [f64], n: usize) -> Option<()> {
             return None;
         }
         k[j * n + j] = d;
+        let inv_d = 1.0 / d;
         for i in j + 1..n {
             let mut v = k[i * n + j];
             for m in 0..j {
                 v -= k[i * n + m] * k[j * n + m] * k[m * n + m];
             }
-            k[i * n + j] = v / d;
+            k[i * n + j] = v * inv_d;
         }
     }
     Some(())
@@ -546,6 +548,8 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
 fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64], k: usize) -> Option<()> {
     let s = &mut s[..k * k];
     let scale = s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    // 1/pivot, so that the back substitution's chain has no division.
+    let mut inv_pivot = [0.0; MAX_ROWS];
     for c in 0..k {
         let mut best = c;
         for r in c + 1..k {
@@ -565,6 +569,7 @@ fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64], k: usize) -> Opti
             return None;
         }
         let (inv, bc) = (1.0 / piv, b[c]);
+        inv_pivot[c] = inv;
         for (row, br) in bottom.chunks_exact_mut(k).zip(&mut b[c + 1..k]) {
             let row = &mut row[c..];
             let f = row[0] * inv;
@@ -582,7 +587,7 @@ fn lu_solve(s: &mut [f64; MAX_ROWS * MAX_ROWS], b: &mut [f64], k: usize) -> Opti
         for (a, ym) in row[c + 1..].iter().zip(&b[c + 1..k]) {
             v -= a * ym;
         }
-        b[c] = v / row[c];
+        b[c] = v * inv_pivot[c];
     }
     Some(())
 }

@@ -1056,12 +1056,19 @@ fn sweep(
     let mut sweeps = 0;
     // How many sweeps running the active set has held (the warm start's guess counts as one).
     let mut stable = 1;
+    // The normal and limit rows' 1/A_rr, off the sweeps' chain of dependent updates.
+    let mut inv_diag = [0.0; MAX_ROWS];
+    for r in 0..rows {
+        if r >= 3 * n || r % 3 == 0 {
+            inv_diag[r] = 1.0 / a[r * rows + r];
+        }
+    }
     while sweeps < params.max_iterations {
         sweeps += 1;
         let mut change: f64 = 0.0;
         for i in 0..n {
             let (rn, ra, rb) = (3 * i, 3 * i + 1, 3 * i + 2);
-            let ln = (lambda[rn] - residual(lambda, rn) / a[rn * rows + rn]).max(0.0);
+            let ln = (lambda[rn] - residual(lambda, rn) * inv_diag[rn]).max(0.0);
             change = change.max((ln - lambda[rn]).abs());
             lambda[rn] = ln;
             if ln == 0.0 {
@@ -1087,7 +1094,7 @@ fn sweep(
             lambda[rb] = lb;
         }
         for r in 3 * n..rows {
-            let l = (lambda[r] - residual(lambda, r) / a[r * rows + r]).max(0.0);
+            let l = (lambda[r] - residual(lambda, r) * inv_diag[r]).max(0.0);
             change = change.max((l - lambda[r]).abs());
             lambda[r] = l;
         }
@@ -1211,21 +1218,21 @@ const DISC_NEWTON_STEPS: usize = 30;
 /// found by Newton's method, kept ≥ 0, from ν₀ = max(0, |g|/r − e_max) (e_max B's larger
 /// eigenvalue): |x(ν₀)| ≥ |g|/(e_max + ν₀) = r, so ν₀ is left of the root and the steps rise
 /// to it; ν₀ is the root when B is a multiple of I.
+///
+/// The steps work on y = adj(B + ν·I)·g = −det·x (det = det(B + ν·I) > 0), which needs no
+/// division: with ψ = 1/|x| − 1/r and w = xᵀ·(B + ν·I)⁻¹·x, Newton's step ψ·|x|³/w is
+/// |y|²·(det − |y|/r) / (yᵀ·adj·y), one division and one square root per step.
 fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
-    let solve = |nu: f64| {
+    // (p, q, s) of B + ν·I, its determinant and y.
+    let at = |nu: f64| {
         let (p, q, s) = (b[0] + nu, b[1], b[2] + nu);
-        // (B + ν·I)⁻¹ = [[s, −q], [−q, p]] / det.
-        let inv_det = 1.0 / (p * s - q * q);
-        let x = (
-            -(s * g[0] - q * g[1]) * inv_det,
-            -(p * g[1] - q * g[0]) * inv_det,
-        );
-        // xᵀ·(B + ν·I)⁻¹·x.
-        let w = (s * x.0 * x.0 - 2.0 * q * x.0 * x.1 + p * x.1 * x.1) * inv_det;
-        (x, w)
+        let y = (s * g[0] - q * g[1], p * g[1] - q * g[0]);
+        ([p, q, s], p * s - q * q, y)
     };
-    let (mut x, mut w) = solve(0.0);
-    if (x.0 * x.0 + x.1 * x.1).sqrt() <= r {
+    let (mut m, mut det, mut y) = at(0.0);
+    let inv_det = 1.0 / det;
+    let x = (-y.0 * inv_det, -y.1 * inv_det);
+    if x.0 * x.0 + x.1 * x.1 <= r * r {
         return x;
     }
     if r <= 0.0 {
@@ -1237,17 +1244,21 @@ fn disc_qp(b: [f64; 3], g: [f64; 2], r: f64) -> (f64, f64) {
     let e_max = 0.5 * (b[0] + b[2]) + (half_gap * half_gap + b[1] * b[1]).sqrt();
     let mut nu = ((g[0] * g[0] + g[1] * g[1]).sqrt() * inv_r - e_max).max(0.0);
     if nu > 0.0 {
-        (x, w) = solve(nu);
+        (m, det, y) = at(nu);
     }
     for _ in 0..DISC_NEWTON_STEPS {
-        let norm = (x.0 * x.0 + x.1 * x.1).sqrt();
-        let psi = 1.0 / norm - inv_r;
-        if psi.abs() * r < 1e-14 {
+        let yy = y.0 * y.0 + y.1 * y.1;
+        let norm = yy.sqrt();
+        // |ψ|·r = |r·det − |y|| / |y|.
+        if (r * det - norm).abs() < 1e-14 * norm {
             break;
         }
-        nu = (nu - psi * norm * norm * norm / w).max(0.0);
-        (x, w) = solve(nu);
+        let [p, q, s] = m;
+        let form = s * y.0 * y.0 - 2.0 * q * y.0 * y.1 + p * y.1 * y.1;
+        nu = (nu - yy * (det - norm * inv_r) / form).max(0.0);
+        (m, det, y) = at(nu);
     }
     // The last iterate, on the disc to rounding.
-    clip_disc(x.0, x.1, r)
+    let inv_det = 1.0 / det;
+    clip_disc(-y.0 * inv_det, -y.1 * inv_det, r)
 }
