@@ -63,4 +63,24 @@ impl Rng {
         let u2 = self.uniform();
         (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
     }
+
+    /// `N` independent standard normals, Box–Muller's both values per pair of uniforms
+    /// (entries 2k and 2k + 1: ρ·cos θ and ρ·sin θ; an odd last entry is [`Rng::normal`]'s):
+    /// half the logarithms and uniforms of `N` calls to [`Rng::normal`], no cached state.
+    pub fn normals<const N: usize>(&mut self) -> [f64; N] {
+        let mut out = [0.0; N];
+        let mut pairs = out.chunks_exact_mut(2);
+        for pair in &mut pairs {
+            let u1 = 1.0 - self.uniform(); // (0, 1]
+            let u2 = self.uniform();
+            let rho = (-2.0 * u1.ln()).sqrt();
+            let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
+            pair[0] = rho * cos;
+            pair[1] = rho * sin;
+        }
+        if let [last] = pairs.into_remainder() {
+            *last = self.normal();
+        }
+        out
+    }
 }

@@ -65,17 +65,24 @@ impl Sensors {
         let inv = s.trunk_rotation.inverse();
         let gyro = inv * s.trunk_angvel;
         let force = inv * (accel_world + Vector3::new(0.0, 0.0, GRAVITY));
-        let mut noisy = |v: f64, sd: f64, b: f64| v + b + sd * rng.normal();
+        // One standard normal per reading, in the order of `Readings`' fields: roll and pitch
+        // (0, 1), gyro (2–4), accelerometer (5–7), servo angles (8–19), servo velocities (20–31).
+        let z: [f64; 32] = rng.normals();
+        let noisy = |v: f64, sd: f64, b: f64, k: usize| v + b + sd * z[k];
         Readings {
             roll_pitch: [
-                noisy(roll, cfg.roll_pitch_noise, self.roll_pitch_bias[0]),
-                noisy(pitch, cfg.roll_pitch_noise, self.roll_pitch_bias[1]),
+                noisy(roll, cfg.roll_pitch_noise, self.roll_pitch_bias[0], 0),
+                noisy(pitch, cfg.roll_pitch_noise, self.roll_pitch_bias[1], 1),
             ],
-            gyro: std::array::from_fn(|i| noisy(gyro[i], cfg.gyro_noise, self.gyro_bias[i])),
-            accel: std::array::from_fn(|i| noisy(force[i], cfg.accel_noise, self.accel_bias[i])),
-            servo_angle: std::array::from_fn(|i| noisy(servo_angle[i], cfg.encoder_noise, 0.0)),
+            gyro: std::array::from_fn(|i| noisy(gyro[i], cfg.gyro_noise, self.gyro_bias[i], 2 + i)),
+            accel: std::array::from_fn(|i| {
+                noisy(force[i], cfg.accel_noise, self.accel_bias[i], 5 + i)
+            }),
+            servo_angle: std::array::from_fn(|i| {
+                noisy(servo_angle[i], cfg.encoder_noise, 0.0, 8 + i)
+            }),
             servo_velocity: std::array::from_fn(|i| {
-                noisy(servo_velocity[i], cfg.encoder_velocity_noise, 0.0)
+                noisy(servo_velocity[i], cfg.encoder_velocity_noise, 0.0, 20 + i)
             }),
         }
     }

@@ -208,6 +208,41 @@ fn rng_moments() {
     assert!((s / n).abs() < 0.01 && (s2 / n - 1.0).abs() < 0.02 && (u / n - 0.5).abs() < 0.01);
 }
 
+/// `Rng::normals`' pairs: each entry standard normal, and the two values of a pair (ρ·cos θ,
+/// ρ·sin θ) uncorrelated, as are x² and y² (independence, not just zero correlation); the odd
+/// last entry too.
+#[test]
+fn rng_normals_moments() {
+    let mut rng = Rng::new(2);
+    let n = 100_000;
+    let (mut s, mut s2, mut xy, mut x2y2, mut last, mut last2) =
+        ([0.0; 2], [0.0; 2], 0.0, 0.0, 0.0, 0.0);
+    for _ in 0..n {
+        let z: [f64; 3] = rng.normals();
+        for k in 0..2 {
+            s[k] += z[k];
+            s2[k] += z[k] * z[k];
+        }
+        xy += z[0] * z[1];
+        x2y2 += z[0] * z[0] * z[1] * z[1];
+        last += z[2];
+        last2 += z[2] * z[2];
+    }
+    let n = f64::from(n);
+    for k in 0..2 {
+        assert!((s[k] / n).abs() < 0.015, "entry {k}: mean {}", s[k] / n);
+        assert!(
+            (s2[k] / n - 1.0).abs() < 0.03,
+            "entry {k}: variance {}",
+            s2[k] / n
+        );
+    }
+    // E[x·y] = 0 and E[x²·y²] = E[x²]·E[y²] = 1 for independent standard normals.
+    assert!((xy / n).abs() < 0.015, "E[xy] {}", xy / n);
+    assert!((x2y2 / n - 1.0).abs() < 0.05, "E[x²y²] {}", x2y2 / n);
+    assert!((last / n).abs() < 0.015 && (last2 / n - 1.0).abs() < 0.03);
+}
+
 #[test]
 fn observation_follows_the_layout() {
     let mut out = vec![0.0f32; OBS_SIZE];
