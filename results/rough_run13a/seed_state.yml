@@ -1,0 +1,3 @@
+seed: 0
+sessions: 1
+last_session_seed: 0
