@@ -39,8 +39,9 @@
 # rate decays linearly from 3e-4 to 0 over them (lin_3e-4; runs 12b, 12b-s1 and 12b-s2: a vx
 # RMS of 0.087-0.100 over four seeds against 11c's seeds' 0.109-0.114 at a constant 3e-4). Run
 # 12b-s3, this file with --seed 3 alone on the machine, took 2046 s on a day it ran 29% slower
-# than in 11c's: over the 30 min. These runs and the ones before them are in train/README.md,
-# "The rough scenario".
+# than in 11c's: over the 30 min. Run 13a, `make rough` itself on 34b7dd8's build, took 1517 s
+# (0 falls, vx RMS 0.087); 16 M steps (13b) tracked no better (0.097) and took 1804 s. These
+# runs and the ones before them are in train/README.md, "The rough scenario".
 irondog/Trot-v0:
   n_envs: 64
   n_timesteps: 14000000
