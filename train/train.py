@@ -119,7 +119,6 @@ also reads the simulator's state (``irondog.critic.PRIVILEGED_LAYOUT``, appended
 observation by ``irondog.critic.PrivilegedObs``) while the actor reads the observation alone
 (``irondog.critic.AsymmetricPolicy``; ``policy`` must then be ``MlpPolicy``)."""
 
-
 DEFAULT_CHECKPOINT_FREQ = 100_000
 """``--checkpoint-freq``'s default for a new run."""
 

@@ -57,11 +57,18 @@ impl Rng {
         }
     }
 
-    /// Standard normal (Box–Muller; one value per call, no cached state).
-    pub fn normal(&mut self) -> f64 {
+    /// Box–Muller's radius ρ and angle θ from two uniforms: ρ·cos θ and ρ·sin θ are two
+    /// independent standard normals.
+    fn polar(&mut self) -> (f64, f64) {
         let u1 = 1.0 - self.uniform(); // (0, 1]
         let u2 = self.uniform();
-        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+        ((-2.0 * u1.ln()).sqrt(), std::f64::consts::TAU * u2)
+    }
+
+    /// Standard normal (Box–Muller; one value per call, no cached state).
+    pub fn normal(&mut self) -> f64 {
+        let (rho, theta) = self.polar();
+        rho * theta.cos()
     }
 
     /// `N` independent standard normals, Box–Muller's both values per pair of uniforms
@@ -71,10 +78,8 @@ impl Rng {
         let mut out = [0.0; N];
         let mut pairs = out.chunks_exact_mut(2);
         for pair in &mut pairs {
-            let u1 = 1.0 - self.uniform(); // (0, 1]
-            let u2 = self.uniform();
-            let rho = (-2.0 * u1.ln()).sqrt();
-            let (sin, cos) = (std::f64::consts::TAU * u2).sin_cos();
+            let (rho, theta) = self.polar();
+            let (sin, cos) = theta.sin_cos();
             pair[0] = rho * cos;
             pair[1] = rho * sin;
         }
